@@ -1,0 +1,1 @@
+"""Exact Fourier solution of the infinitely long Zener layer (FORMULATION §5)."""

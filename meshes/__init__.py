@@ -1,0 +1,1 @@
+"""Graded gmsh meshes of the layer, refined geometrically toward the contact line."""

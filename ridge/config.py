@@ -1,0 +1,230 @@
+"""Run configuration: a TOML file, overridden by ``--set section.key=value``.
+
+Layout of a config file (every key optional; the defaults are the paper's growth case)::
+
+    case = "growth"            # static | growth | decay
+    solver = "fourier"         # fourier | fem | bem
+
+    [material]  G = 0.1   G1 = 100.0
+    [load]      gamma = 0.2   m = 1e-4
+    [geometry]  L = 50.0
+    [time]      t_end = 6.0   dt_first = 1e-5   steps_per_block = 8   block_growth = 2.0   dt_max = 0.1
+    [output]    probes = [0.01, 1.0]   snapshots = [0.0, 0.01, 0.1, 1.0, 6.0]
+    [sweep]     G = [0.01, 0.1, 1.0]   # optional: one run per value, in DIR/G=<value>/
+
+plus the solver sections (``[fourier]``, ``[mesh]``, ``[fem]``, ``[bem]``), each validated by
+the options class its solver declares in :data:`SECTION_CLASSES`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .parameters import SECTION_OF, Case, Parameters
+from .schema import ConfigError, Range, check_value, parse_section, setting
+from .timegrid import TimeSettings
+
+__all__ = ["OutputSettings", "RunConfig", "load_config", "parse_config", "apply_overrides",
+           "SOLVERS", "SECTION_CLASSES", "SOLVER_SECTIONS"]
+
+#: solver name -> module with ``create(config, x, grid)``
+SOLVERS = {"fourier": "exact.solver", "fem": "fem.solver", "bem": "bem_reference.solver"}
+#: section name -> options class ("module:Class"); the modules must not import dolfinx
+SECTION_CLASSES = {
+    "fourier": "exact.options:FourierOptions",
+    "mesh": "meshes.options:MeshOptions",
+    "fem": "fem.options:FemOptions",
+    "bem": "bem_reference.options:BemOptions",
+}
+#: the sections each solver reads
+SOLVER_SECTIONS = {"fourier": ("fourier",), "fem": ("mesh", "fem"), "bem": ("bem",)}
+SWEEPABLE = tuple(SECTION_OF)
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """The ``[output]`` section."""
+
+    probes: tuple[float, ...] = setting((0.01, 1.0), "x positions of the reported slopes")
+    snapshots: tuple[float, ...] = setting((0.0, 0.01, 0.1, 1.0, 6.0),
+                                           "times of the written profiles (0 = 0+)",
+                                           range=Range(0.0, math.inf))
+    points_per_decade: int = setting(40, "log-spaced profile samples per decade of |x|",
+                                     range=Range(4, 2000))
+    x_lo: float = setting(0.0, "smallest sampled |x| > 0 (0: m/100)", range=Range(0.0, math.inf))
+    xgamma_rtol: float = setting(0.01, "relative tolerance on −γ/2 defining x_gamma",
+                                 range=Range(0.0, 1.0, open_lo=True, open_hi=True))
+    late_rate_from: float = setting(2.0, "start of the window fitting the late-time decay rate",
+                                    range=Range(0.0, math.inf))
+    fields: bool = setting(True, "write ParaView fields at the snapshots (solvers that have them)")
+
+
+def _load_class(spec: str):
+    module, name = spec.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    case: Case = Case.GROWTH
+    solver: str = "fourier"
+    params: Parameters = field(default_factory=Parameters)
+    time: TimeSettings = field(default_factory=TimeSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
+    sections: dict[str, Any] = field(default_factory=dict)
+    sweep: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    source: str = ""
+
+    def section(self, name: str):
+        """The parsed options of a solver section (its defaults when absent from the file)."""
+        if name not in self.sections:
+            return _load_class(SECTION_CLASSES[name])()
+        return self.sections[name]
+
+    def replace(self, **changes) -> "RunConfig":
+        return dataclasses.replace(self, **changes)
+
+    def with_params(self, **changes) -> "RunConfig":
+        return self.replace(params=self.params.replace(**changes))
+
+    @property
+    def x_lo(self) -> float:
+        return self.output.x_lo if self.output.x_lo > 0 else self.params.m / 100.0
+
+    def as_dict(self) -> dict:
+        """Everything needed to rerun: the effective config, as a TOML-like dict."""
+        out: dict[str, Any] = {"case": self.case.value, "solver": self.solver}
+        out.update(self.params.as_sections())
+        out["time"] = dataclasses.asdict(self.time)
+        out["output"] = {k: list(v) if isinstance(v, tuple) else v
+                         for k, v in dataclasses.asdict(self.output).items()}
+        for name in SOLVER_SECTIONS[self.solver]:
+            out[name] = {k: list(v) if isinstance(v, tuple) else v
+                         for k, v in dataclasses.asdict(self.section(name)).items()}
+        if self.sweep:
+            out["sweep"] = {k: list(v) for k, v in self.sweep.items()}
+        return out
+
+
+TOP_KEYS = {"case", "solver"}
+SECTIONS = {"material", "load", "geometry", "time", "output", "sweep"} | set(SECTION_CLASSES)
+
+
+def parse_config(raw: dict, source: str = "") -> RunConfig:
+    """Validate a raw TOML dict; raise :class:`ConfigError` naming the first bad key."""
+    unknown = sorted(set(raw) - TOP_KEYS - SECTIONS)
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key or section; allowed: "
+                          f"{', '.join(sorted(TOP_KEYS))}, [{'], ['.join(sorted(SECTIONS))}]")
+    case = raw.get("case", "growth")
+    check_value("case", case, str, {"choices": tuple(c.value for c in Case), "range": None,
+                                     "finite": True})
+    solver = raw.get("solver", "fourier")
+    check_value("solver", solver, str, {"choices": tuple(SOLVERS), "range": None, "finite": True})
+
+    values: dict[str, float] = {}
+    for section in ("material", "load", "geometry"):
+        table = raw.get(section, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"[{section}]: must be a table of keys, got {table!r}")
+        allowed = [k for k, s in SECTION_OF.items() if s == section]
+        for key, value in table.items():
+            if key not in allowed:
+                raise ConfigError(f"[{section}] {key}: unknown key; allowed keys: {', '.join(allowed)}")
+            values[key] = value
+    params = Parameters(**values)
+
+    time = parse_section(TimeSettings, "time", raw.get("time"))
+    output = parse_section(OutputSettings, "output", raw.get("output"))
+    half = 0.5 * params.L
+    for xp in output.probes:
+        if not -half < xp < half:
+            raise ConfigError(f"[output] probes contains {xp:g}: must be in (-L/2, L/2) = "
+                              f"({-half:g}, {half:g})")
+    if output.x_lo >= half:
+        raise ConfigError(f"[output] x_lo = {output.x_lo:g}: must be in [0, L/2) = [0, {half:g})")
+    if Case(case) is not Case.STATIC:
+        for s in output.snapshots:
+            if s > time.t_end:
+                raise ConfigError(f"[output] snapshots contains {s:g}: must be in [0, t_end] = "
+                                  f"[0, {time.t_end:g}]")
+
+    sections = {}
+    for name in SECTION_CLASSES:
+        if name in raw or name in SOLVER_SECTIONS[solver]:
+            sections[name] = parse_section(_load_class(SECTION_CLASSES[name]), name, raw.get(name))
+
+    sweep = {}
+    table = raw.get("sweep", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"[sweep]: must be a table of parameter lists, got {table!r}")
+    for key, values_ in table.items():
+        if key not in SWEEPABLE:
+            raise ConfigError(f"[sweep] {key}: unknown key; allowed keys: {', '.join(SWEEPABLE)}")
+        if not isinstance(values_, list) or not values_:
+            raise ConfigError(f"[sweep] {key} = {values_!r}: must be a non-empty list of numbers")
+        for v in values_:
+            Parameters(**{**dataclasses.asdict(params), key: v})  # validates each value
+        sweep[key] = tuple(float(v) for v in values_)
+
+    return RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
+                     sections=sections, sweep=sweep, source=source)
+
+
+def _parse_value(text: str) -> Any:
+    """A ``--set`` value: any TOML value (``1e-3``, ``[0.01, 1]``, ``true``), else a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(raw: dict, overrides: list[str]) -> dict:
+    """Apply ``section.key=value`` (or ``key=value`` for top-level keys) to a raw config."""
+    raw = {k: dict(v) if isinstance(v, dict) else v for k, v in raw.items()}
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r}: must be section.key=value (e.g. material.G=0.5)")
+        key, text = item.split("=", 1)
+        key = key.strip()
+        if "." in key:
+            section, name = key.split(".", 1)
+            if section not in SECTIONS:
+                raise ConfigError(f"--set {key}: unknown section {section!r}; allowed: "
+                                  f"{', '.join(sorted(SECTIONS))}")
+            table = raw.setdefault(section, {})
+            if not isinstance(table, dict):
+                raise ConfigError(f"[{section}]: must be a table of keys, got {table!r}")
+            table[name] = _parse_value(text.strip())
+        elif key in TOP_KEYS:
+            raw[key] = _parse_value(text.strip())
+        elif key in SECTION_OF:  # a bare parameter name: G=0.5
+            raw.setdefault(SECTION_OF[key], {})[key] = _parse_value(text.strip())
+        else:
+            raise ConfigError(f"--set {key}: unknown key; use section.key=value or one of "
+                              f"{', '.join(sorted(TOP_KEYS | set(SECTION_OF)))}")
+    return raw
+
+
+def load_config(path: str | Path | None, overrides: list[str] = ()) -> RunConfig:
+    """Read, override and validate a config file (``None``: defaults only)."""
+    raw: dict = {}
+    if path is not None:
+        path = Path(path)
+        try:
+            raw = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such config file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{path}: malformed TOML: {exc}") from None
+        except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
+            raise ConfigError(f"{path}: cannot read config: {exc}") from None
+    raw = apply_overrides(raw, list(overrides))
+    return parse_config(raw, source=str(path) if path else "")
+

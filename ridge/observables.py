@@ -1,0 +1,188 @@
+"""Observables of the ridge, computed from a sampled surface profile (FORMULATION §6).
+
+A solver delivers a :class:`Profile` — ``u_x``, ``u_y``, ``∂u_y/∂x`` and ``∂u_x/∂x`` on the top
+surface at the points of :func:`surface_grid` — and never computes an observable itself; these
+functions never know which solver made the profile.
+
+Extrema are refined between samples by the cubic Hermite interpolant of the value and its
+derivative (error ``O(h⁴)`` in the value, ``O(h³)`` in the position), so they do not depend on
+where the samples happen to fall.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .schema import ConfigError
+
+__all__ = ["Profile", "surface_grid", "observe", "probe_column", "theta_s", "x_gamma",
+           "rescaled_height", "late_time_rate", "OBSERVABLES"]
+
+#: History columns before the probe slopes (``t`` first).
+OBSERVABLES = ("uy_max", "uy_min", "x_min", "ux_max", "x_max")
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Top-surface fields at the sample points ``x`` (ascending, containing ``0``)."""
+
+    x: np.ndarray
+    ux: np.ndarray
+    uy: np.ndarray
+    slope: np.ndarray  #: ``∂u_y/∂x``
+    dux: np.ndarray    #: ``∂u_x/∂x``
+
+    def __post_init__(self):
+        n = len(self.x)
+        for name in ("ux", "uy", "slope", "dux"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"Profile.{name} has {len(getattr(self, name))} values, x has {n}")
+
+    def at(self, x0: float) -> int:
+        """Index of the sample at ``x0`` (which must be a grid point)."""
+        i = int(np.argmin(np.abs(self.x - x0)))
+        if abs(self.x[i] - x0) > 1e-12 * max(1.0, abs(x0)):
+            raise KeyError(f"x = {x0:g} is not a sample point of this profile")
+        return i
+
+    def finite(self) -> bool:
+        return all(np.all(np.isfinite(getattr(self, f))) for f in ("ux", "uy", "slope", "dux"))
+
+
+def surface_grid(L: float, m: float, probes=(), points_per_decade: int = 40,
+                 x_lo: float | None = None) -> np.ndarray:
+    """Sample points on the top: ``0``, ``±`` log-spaced from ``x_lo`` to ``L/2``, and the probes.
+
+    ``x_lo`` defaults to ``m/100``, well inside the load, so the slope profile shows how the
+    tip is regularised. Probes and their mirror images are included exactly.
+    """
+    half = 0.5 * L
+    x_lo = m / 100.0 if x_lo is None else x_lo
+    if not 0.0 < x_lo < half:
+        raise ConfigError(f"[output] x_lo = {x_lo:g}: must be in (0, L/2) = (0, {half:g})")
+    n = max(2, int(round(points_per_decade * math.log10(half / x_lo))) + 1)
+    pos = np.geomspace(x_lo, half, n)
+    pos = np.union1d(pos, np.abs([p for p in probes if p != 0.0]))
+    x = np.concatenate([-pos[::-1], [0.0], pos])
+    return x
+
+
+def probe_column(x: float) -> str:
+    """History column of the slope at probe ``x``: ``slope_at_0.01``, ``slope_at_1``."""
+    return f"slope_at_{format(x, 'g')}"
+
+
+# --- refinement of extrema ------------------------------------------------------------------
+def _hermite_extremum(x0, x1, f0, f1, d0, d1):
+    """Extremum of the cubic Hermite interpolant on ``[x0, x1]`` where ``d`` changes sign."""
+    h = x1 - x0
+    # p(s) = a s³ + b s² + c s + e with p(0)=f0, p(1)=f1, p'(0)=h d0, p'(1)=h d1
+    a = 2 * f0 - 2 * f1 + h * d0 + h * d1
+    b = -3 * f0 + 3 * f1 - 2 * h * d0 - h * d1
+    c = h * d0
+    roots = np.roots([3 * a, 2 * b, c]) if abs(a) > 0 or abs(b) > 0 else np.array([])
+    roots = [r.real for r in roots if abs(r.imag) < 1e-12 and -1e-9 <= r.real <= 1 + 1e-9]
+    if not roots:  # derivative data inconsistent with values: fall back to linear root of d
+        s = d0 / (d0 - d1)
+    else:
+        s = min(roots, key=lambda r: abs(r - d0 / (d0 - d1)))
+    s = min(max(s, 0.0), 1.0)
+    value = ((a * s + b) * s + c) * s + f0
+    return x0 + s * h, value
+
+
+def _extremum(x, f, d, i):
+    """Refine the discrete extremum at sample ``i`` using the sign change of ``d`` beside it."""
+    for j in (i - 1, i):
+        if 0 <= j < len(x) - 1 and d[j] * d[j + 1] <= 0 and d[j] != d[j + 1]:
+            return _hermite_extremum(x[j], x[j + 1], f[j], f[j + 1], d[j], d[j + 1])
+    return x[i], f[i]
+
+
+def observe(profile: Profile, probes=(), xgamma_rtol: float = 0.01,
+            neumann_slope: float | None = None) -> dict[str, float]:
+    """All scalar observables of one profile (FORMULATION §6).
+
+    - ``uy_max = u_y(0)``;
+    - ``uy_min``, ``x_min``: the first local minimum of ``u_y`` for ``x > 0`` (the dimple);
+      NaN when there is none;
+    - ``ux_max``, ``x_max``: the maximum of ``u_x`` over ``x < 0`` (``x_max`` is negative);
+    - ``slope_at_<x>`` for each probe;
+    - with ``neumann_slope`` given: ``theta_s`` and ``x_gamma`` (see :func:`theta_s`,
+      :func:`x_gamma`).
+    """
+    p = profile
+    x = p.x
+    out: dict[str, float] = {"uy_max": float(p.uy[p.at(0.0)])}
+
+    right = np.nonzero(x > 0)[0]
+    xr, sr = x[right], p.slope[right]
+    turn = np.nonzero((sr[:-1] < 0) & (sr[1:] >= 0))[0]
+    if len(turn):
+        j = right[turn[0]]
+        xm, um = _hermite_extremum(x[j], x[j + 1], p.uy[j], p.uy[j + 1],
+                                   p.slope[j], p.slope[j + 1])
+        out["uy_min"], out["x_min"] = float(um), float(xm)
+    else:
+        out["uy_min"], out["x_min"] = math.nan, math.nan
+
+    left = np.nonzero(x < 0)[0]
+    i = left[int(np.argmax(p.ux[left]))]
+    xm, um = _extremum(x, p.ux, p.dux, i)
+    out["ux_max"], out["x_max"] = float(um), float(xm)
+
+    for xp in probes:
+        out[probe_column(xp)] = float(p.slope[p.at(xp)])
+    if neumann_slope is not None:
+        out["theta_s"] = theta_s(p)
+        out["x_gamma"] = x_gamma(p, neumann_slope, xgamma_rtol)
+    return out
+
+
+def theta_s(profile: Profile, x_hi: float = 1.0) -> float:
+    """Solid angle ``θs = 180° − 2 arctan|slope|`` in degrees, at the steepest point of
+    ``0 < x < x_hi``: where a constant-slope region exists that is its slope, otherwise the
+    closest the tip comes to one."""
+    sel = (profile.x > 0) & (profile.x < x_hi)
+    steepest = float(np.max(np.abs(profile.slope[sel])))
+    return 180.0 - 2.0 * math.degrees(math.atan(steepest))
+
+
+def x_gamma(profile: Profile, neumann_slope: float, rtol: float = 0.01) -> float:
+    """Size of the constant-slope region: the largest ``x > 0`` with
+    ``|slope/neumann_slope − 1| ≤ rtol``, interpolated linearly in ``log x`` between samples.
+    NaN when the slope never comes within ``rtol`` of Neumann's value."""
+    sel = profile.x > 0
+    x, s = profile.x[sel], profile.slope[sel]
+    dev = np.abs(s / neumann_slope - 1.0)
+    inside = np.nonzero(dev <= rtol)[0]
+    if not len(inside):
+        return math.nan
+    i = inside[-1]
+    if i == len(x) - 1:
+        return float(x[i])
+    d0, d1 = dev[i], dev[i + 1]
+    w = (rtol - d0) / (d1 - d0)
+    return float(math.exp((1 - w) * math.log(x[i]) + w * math.log(x[i + 1])))
+
+
+def rescaled_height(h, h0: float, hinf: float):
+    """``ũ = (h − h∞)/(h(0⁺) − h∞)``: 1 at ``0⁺``, 0 when relaxed. For growth this is the
+    paper's ``ũ_g = (h∞ − h)/(h∞ − h(0⁺))``; for decay (``h∞ = 0``) its ``ũ_d``."""
+    return (np.asarray(h, dtype=float) - hinf) / (h0 - hinf)
+
+
+def late_time_rate(t, u, t_from: float, t_to: float | None = None) -> float:
+    """Rate ``a`` of ``u ∝ exp(−a t)`` fitted by least squares to ``log u`` on
+    ``t_from ≤ t ≤ t_to`` (default: to the last time)."""
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    t_to = t[np.isfinite(t)].max() if t_to is None else t_to
+    sel = (t >= t_from) & (t <= t_to) & (u > 0) & np.isfinite(t)
+    if sel.sum() < 2:
+        return math.nan
+    slope, _ = np.polyfit(t[sel], np.log(u[sel]), 1)
+    return float(-slope)

@@ -1,0 +1,143 @@
+"""Validated settings: frozen dataclasses whose fields declare their allowed range.
+
+Every config section of the project (``[material]``, ``[time]``, ``[mesh]``, ``[bem]``, …) is a
+frozen dataclass built with :func:`setting`. :func:`parse_section` turns a raw TOML table into
+one, rejecting unknown keys, wrong types, NaN/inf and out-of-range values with a
+:class:`ConfigError` whose message is one line naming the key, the value and the allowed range::
+
+    [material] G = -1.0: must be in (0, inf)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["ConfigError", "Range", "POSITIVE", "setting", "check_value", "parse_section", "describe"]
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; the message is a single line fit for the user."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """An interval ``lo … hi``; ``open_lo``/``open_hi`` exclude the end points."""
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    open_lo: bool = False
+    open_hi: bool = False
+
+    def __contains__(self, v: float) -> bool:
+        above = v > self.lo if self.open_lo else v >= self.lo
+        below = v < self.hi if self.open_hi else v <= self.hi
+        return above and below
+
+    def __str__(self) -> str:
+        lo = "(" if self.open_lo or self.lo == -math.inf else "["
+        hi = ")" if self.open_hi or self.hi == math.inf else "]"
+        return f"{lo}{_fmt(self.lo)}, {_fmt(self.hi)}{hi}"
+
+
+def _fmt(v: float) -> str:
+    if v == math.inf:
+        return "inf"
+    if v == -math.inf:
+        return "-inf"
+    return format(v, "g")
+
+
+POSITIVE = Range(0.0, math.inf, open_lo=True)
+
+
+def setting(default: Any, doc: str, *, range: Range | None = None, choices: tuple | None = None,
+            finite: bool = True):
+    """A dataclass field carrying its documentation and its allowed values."""
+    meta = {"doc": doc, "range": range, "choices": choices, "finite": finite}
+    if isinstance(default, (list, tuple)):
+        return dataclasses.field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def check_value(where: str, value: Any, kind: type, meta: dict) -> Any:
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} = {value!r}: must be true or false")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} = {value!r}: must be a string, one of {meta['choices']}")
+        if meta["choices"] and value not in meta["choices"]:
+            raise ConfigError(f"{where} = {value!r}: must be one of {', '.join(meta['choices'])}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} = {value!r}: must be an integer in {meta['range'] or Range()}")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where} = {value!r}: must be a number in {meta['range'] or Range()}")
+        value = float(value)
+        if meta["finite"] and not math.isfinite(value):
+            raise ConfigError(f"{where} = {value!r}: must be finite, in {meta['range'] or Range()}")
+        if math.isnan(value):
+            raise ConfigError(f"{where} = nan: must be a number in {meta['range'] or Range()}")
+    rng = meta["range"]
+    if rng is not None and value not in rng:
+        raise ConfigError(f"{where} = {_fmt(value) if isinstance(value, float) else value}: "
+                          f"must be in {rng}")
+    return value
+
+
+def _element_type(tp) -> type | None:
+    """``tuple[float, ...]`` -> float; scalars -> None."""
+    if typing.get_origin(tp) is tuple:
+        return typing.get_args(tp)[0]
+    return None
+
+
+def parse_section(cls, section: str, raw: dict | None):
+    """Build the frozen dataclass ``cls`` from a raw TOML table ``raw`` of section ``section``.
+
+    Keys missing from ``raw`` take their defaults. Cross-field checks belong in the class's
+    ``__post_init__`` and must raise :class:`ConfigError` themselves.
+    """
+    raw = {} if raw is None else raw
+    prefix = f"[{section}] " if section else ""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"[{section}]: must be a table of keys, got {raw!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed keys: {', '.join(fields)}")
+    values = {}
+    for name, value in raw.items():
+        meta = fields[name].metadata
+        where = f"{prefix}{name}"
+        tp = hints[name]
+        elem = _element_type(tp)
+        if elem is not None:
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(f"{where} = {value!r}: must be a list of numbers in "
+                                  f"{meta.get('range') or Range()}")
+            values[name] = tuple(check_value(f"{where}[{i}]", v, elem, meta)
+                                 for i, v in enumerate(value))
+        else:
+            values[name] = check_value(where, value, tp, meta)
+    return cls(**values)
+
+
+def describe(cls) -> list[tuple[str, Any, str, str]]:
+    """(key, default, allowed, doc) rows, for documentation and ``ridge run --help``."""
+    rows = []
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        allowed = f.metadata.get("choices") or f.metadata.get("range") or ""
+        rows.append((f.name, default, str(allowed), f.metadata.get("doc", "")))
+    return rows

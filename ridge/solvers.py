@@ -1,0 +1,53 @@
+"""The one interface every solver implements, and the registry that finds them.
+
+A solver module (``exact.solver``, ``fem.solver``, ``bem_reference.solver``) exposes::
+
+    def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None) -> Solver
+
+and the returned object has
+
+- ``info: dict`` — solver metadata for ``summary.json`` (mesh size, DOFs, timings, warnings),
+  filled in as it goes;
+- ``run() -> Iterator[tuple[float, Profile]]`` — the top-surface :class:`~ridge.observables.Profile`
+  at the sample points ``x``: for ``static`` one ``(inf, profile)``; for ``growth`` and ``decay``
+  ``(0.0, profile at 0⁺)`` and then one pair per step of ``grid``, in order. Under MPI every rank
+  yields the same, complete profile.
+
+A solver that fails mid-run raises :class:`SolverError` naming the step and time; everything
+yielded before stays valid and is kept by the driver.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Iterator, Protocol
+
+import numpy as np
+
+from .config import SOLVERS, RunConfig
+from .observables import Profile
+from .timegrid import TimeGrid
+
+__all__ = ["Solver", "SolverError", "create_solver"]
+
+
+class SolverError(RuntimeError):
+    """A solve that failed at a known step: ``step`` (0 = the ``0⁺`` state) and time ``t``."""
+
+    def __init__(self, message: str, step: int | None = None, t: float | None = None):
+        where = ""
+        if step is not None:
+            where = f" at step {step}" + (f" (t = {t:g})" if t is not None else "")
+        super().__init__(f"{message}{where}")
+        self.step, self.t = step, t
+
+
+class Solver(Protocol):
+    info: dict
+
+    def run(self) -> Iterator[tuple[float, Profile]]: ...
+
+
+def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None) -> Solver:
+    module = importlib.import_module(SOLVERS[config.solver])
+    return module.create(config, x, grid)

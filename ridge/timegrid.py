@@ -1,0 +1,127 @@
+"""The time grid: the instantaneous response at ``0⁺``, then blocks of constant step.
+
+The Zener recursion (FORMULATION §3) turns each step into an elastic-like solve whose matrix
+depends on ``Δt`` only, so a solver factorises once per :class:`Block` and only
+back-substitutes inside it. Steps start at ``dt_first`` (the Maxwell arm relaxes in
+``τ = G/G1``, ``1e−3`` for the paper's case) and grow by ``block_growth`` from one block to
+the next, capped at ``dt_max``. Every requested snapshot time is hit exactly: a block that
+would step over one is cut there, with its step shortened just enough.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from .schema import POSITIVE, ConfigError, Range, setting
+
+__all__ = ["TimeSettings", "Block", "Step", "TimeGrid"]
+
+
+@dataclass(frozen=True)
+class TimeSettings:
+    """The ``[time]`` section."""
+
+    t_end: float = setting(6.0, "final time, in units of η/G", range=POSITIVE)
+    dt_first: float = setting(1e-5, "first step after 0+", range=POSITIVE)
+    steps_per_block: int = setting(8, "steps of equal size in each block", range=Range(1, 10**7))
+    block_growth: float = setting(2.0, "step ratio from one block to the next", range=Range(1.0, 100.0))
+    dt_max: float = setting(0.1, "largest step", range=POSITIVE)
+
+    def __post_init__(self):
+        if self.dt_first > self.t_end:
+            raise ConfigError(f"[time] dt_first = {self.dt_first:g}: must be in (0, t_end] = "
+                              f"(0, {self.t_end:g}]")
+        if self.dt_max < self.dt_first:
+            raise ConfigError(f"[time] dt_max = {self.dt_max:g}: must be in [dt_first, inf) = "
+                              f"[{self.dt_first:g}, inf)")
+
+
+@dataclass(frozen=True)
+class Block:
+    """``n`` steps of size ``dt`` starting at ``t0``."""
+
+    t0: float
+    dt: float
+    n: int
+
+    @property
+    def t1(self) -> float:
+        return self.t0 + self.n * self.dt
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step ``t − dt → t``; ``index`` counts from 1 (0 is the ``0⁺`` state)."""
+
+    index: int
+    t: float
+    dt: float
+    block: int
+    first_in_block: bool
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    blocks: tuple[Block, ...]
+
+    @classmethod
+    def build(cls, settings: TimeSettings, snapshots=()) -> "TimeGrid":
+        """Blocks covering ``(0, t_end]`` that land on every snapshot time exactly."""
+        t_end = settings.t_end
+        snaps = sorted({float(s) for s in snapshots})
+        for s in snaps:
+            if not (0.0 <= s <= t_end):
+                raise ConfigError(f"[output] snapshots contains {s:g}: must be in [0, t_end] = "
+                                  f"[0, {t_end:g}]")
+        eps = 1e-12 * t_end
+        raw: list[Block] = []
+        t, b = 0.0, 0
+        while t < t_end - eps:
+            dt = min(settings.dt_first * settings.block_growth ** b, settings.dt_max)
+            end = min(t + settings.steps_per_block * dt, t_end)
+            if t_end - end < 1e-6 * dt:  # do not leave a sliver before t_end
+                end = t_end
+            cuts = [s for s in snaps if t + eps < s < end - eps] + [end]
+            for c in cuts:
+                n = max(1, math.ceil((c - t) / dt - 1e-9))
+                raw.append(Block(t0=t, dt=(c - t) / n, n=n))
+                t = c
+            b += 1
+        # Merge neighbours of equal step: one factorisation serves both.
+        merged: list[Block] = []
+        for blk in raw:
+            if merged and abs(merged[-1].dt - blk.dt) <= 1e-12 * blk.dt:
+                prev = merged.pop()
+                blk = Block(t0=prev.t0, dt=prev.dt, n=prev.n + blk.n)
+            merged.append(blk)
+        return cls(tuple(merged))
+
+    @property
+    def times(self) -> np.ndarray:
+        """``[0, t_1, …, t_end]``; ``0`` stands for ``0⁺``. Exact at block ends."""
+        out = [0.0]
+        for blk in self.blocks:
+            out.extend(blk.t0 + blk.dt * np.arange(1, blk.n + 1))
+            out[-1] = blk.t1
+        return np.array(out)
+
+    @property
+    def t_end(self) -> float:
+        return self.blocks[-1].t1
+
+    @property
+    def n_steps(self) -> int:
+        return sum(b.n for b in self.blocks)
+
+    def steps(self) -> Iterator[Step]:
+        """The steps after ``0⁺``, in order, with their block."""
+        index = 0
+        for ib, blk in enumerate(self.blocks):
+            for j in range(1, blk.n + 1):
+                index += 1
+                t = blk.t1 if j == blk.n else blk.t0 + j * blk.dt
+                yield Step(index=index, t=t, dt=blk.dt, block=ib, first_in_block=(j == 1))

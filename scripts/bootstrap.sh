@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Install everything the project needs on a fresh Debian 12 machine, as root, idempotently.
+#
+#   1. Debian packages: FEniCSx (dolfinx 0.5.2, ufl, petsc4py, MUMPS, OpenMPI) and the
+#      scientific Python stack, plus the shared libraries the PyPI gmsh/vtk wheels link to.
+#   2. A virtual environment that sees Debian's packages (--system-site-packages).
+#   3. From PyPI only what Debian lacks or has too old (gmsh 4.8 in Debian; no pyvista),
+#      under a constraints file pinning Debian's numpy, scipy, petsc4py, mpi4py and
+#      matplotlib, so pip can never replace them.
+#   4. The project itself, editable, for the `ridge` console script.
+#
+# A second run finds everything in place and returns in about a second.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+VENV=${VENV:-.venv}
+APT_PACKAGES=(
+  python3-dolfinx python3-venv python3-setuptools python3-wheel
+  python3-numpy python3-scipy python3-matplotlib python3-meshio
+  python3-pytest python3-hypothesis python3-tqdm
+  xvfb xauth
+  libglu1-mesa libgl1 libopengl0 libgomp1 libxcursor1 libxft2 libxinerama1 libxrender1
+)
+PYPI_PACKAGES=(gmsh pyvista)
+
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "bootstrap: installing Debian packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -q
+  apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "bootstrap: creating $VENV (with Debian's site packages)"
+  /usr/bin/python3 -m venv --system-site-packages "$VENV"
+fi
+
+# Pin every Debian-provided core package at the version Debian installed.
+constraints="$VENV/constraints.txt"
+"$VENV/bin/python" - > "$constraints" <<'PY'
+import importlib.metadata as md
+for name in ("numpy", "scipy", "petsc4py", "mpi4py", "matplotlib", "meshio"):
+    try:
+        print(f"{name}=={md.version(name)}")
+    except md.PackageNotFoundError:
+        pass
+PY
+
+need_pip=0
+for p in "${PYPI_PACKAGES[@]}"; do
+  "$VENV/bin/python" -c "import importlib.metadata as m, sys; m.version(sys.argv[1])" "$p" 2>/dev/null || need_pip=1
+done
+if ((need_pip)); then
+  echo "bootstrap: installing from PyPI: ${PYPI_PACKAGES[*]} (constrained by $constraints)"
+  "$VENV/bin/pip" install -q --disable-pip-version-check -c "$constraints" "${PYPI_PACKAGES[@]}"
+fi
+
+if ! "$VENV/bin/python" -c "import ridge" 2>/dev/null || [ ! -x "$VENV/bin/ridge" ]; then
+  echo "bootstrap: installing the project (editable)"
+  "$VENV/bin/pip" install -q --disable-pip-version-check --no-build-isolation --no-deps -e .
+fi

@@ -2,9 +2,12 @@
 
 A solver module (``exact.solver``, ``fem.solver``, ``bem_reference.solver``) exposes::
 
-    def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None) -> Solver
+    def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
+               fields_dir: Path | None = None) -> Solver
 
-and the returned object has
+(``grid`` is None for ``static``; a solver with volume fields writes them for ParaView into
+``fields_dir`` at the snapshot times ``config.output.snapshots`` when it is given) and the
+returned object has
 
 - ``info: dict`` — solver metadata for ``summary.json`` (mesh size, DOFs, timings, warnings),
   filled in as it goes;
@@ -20,6 +23,7 @@ yielded before stays valid and is kept by the driver.
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Iterator, Protocol
 
 import numpy as np
@@ -48,6 +52,7 @@ class Solver(Protocol):
     def run(self) -> Iterator[tuple[float, Profile]]: ...
 
 
-def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None) -> Solver:
+def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
+                  fields_dir: Path | None = None) -> Solver:
     module = importlib.import_module(SOLVERS[config.solver])
-    return module.create(config, x, grid)
+    return module.create(config, x, grid, fields_dir)

@@ -1,1 +1,5 @@
-"""FEniCSx finite-element solver: Taylor–Hood P2–P1, Zener internal variable, solid surface tension."""
+"""FEniCSx (dolfinx 0.5) finite-element solver of the visco-elastocapillary ridge.
+
+:mod:`fem.options` (the ``[fem]`` section), :mod:`fem.solver` (``create(config, x, grid)``,
+the :mod:`ridge.solvers` interface), :mod:`fem.sampling` (top-surface interpolation operator).
+"""

@@ -8,7 +8,7 @@ Layout of a config file (every key optional; the defaults are the paper's growth
     [material]  G = 0.1   G1 = 100.0
     [load]      gamma = 0.2   m = 1e-4
     [geometry]  L = 50.0
-    [time]      t_end = 6.0   dt_first = 1e-5   steps_per_block = 8   block_growth = 2.0   dt_max = 0.1
+    [time]      t_end = 6.0   dt_first = 1e-5   steps_per_block = 32   block_growth = 2.0   dt_max = 0.05   order = 2
     [output]    probes = [0.01, 1.0]   snapshots = [0.0, 0.01, 0.1, 1.0, 6.0]
     [sweep]     G = [0.01, 0.1, 1.0]   # optional: one run per value, in DIR/G=<value>/
 

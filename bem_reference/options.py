@@ -1,0 +1,49 @@
+"""The ``[bem]`` section: marker layout and time-marching method of the BEM solver.
+
+Defaults are the paper's discretisation (Chan 2022, §2.1): 50 markers on each clamped end,
+200 on the bonded base (both evenly spaced), 400 on the free top with spacing growing
+exponentially from the contact point, smallest spacing ``1e−6 H``. A marker is the midpoint
+(collocation point) of one straight constant element, so the counts are element counts.
+
+Checks that need the problem parameters (the load width ``m``, the length ``L``) are made
+when the solver is created (:func:`bem_reference.geometry.check_layout`); they also raise
+:class:`~ridge.schema.ConfigError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ridge.schema import POSITIVE, ConfigError, Range, setting
+
+__all__ = ["BemOptions", "METHODS"]
+
+METHODS = ("recursion", "history")
+
+
+@dataclass(frozen=True)
+class BemOptions:
+    """The ``[bem]`` section."""
+
+    ends: int = setting(50, "markers (constant elements) on each clamped end, evenly spaced",
+                        range=Range(1, 100000))
+    base: int = setting(200, "markers on the bonded base, evenly spaced", range=Range(1, 100000))
+    top: int = setting(400, "markers on the free top, spacing growing exponentially from x = 0; "
+                       "even", range=Range(2, 100000))
+    min_spacing: float = setting(1e-6, "smallest marker spacing on the top (at x = 0), units of H",
+                                 range=POSITIVE)
+    method: str = setting("recursion", "Zener time marching: recursion (O(1) memory per step) | "
+                          "history (the paper's sum over all past steps, O(n^2))",
+                          choices=METHODS)
+    symmetry: bool = setting(True, "solve on the half x > 0 using the mirror symmetry of the "
+                             "layer and the load (u_y even, u_x odd): 8x cheaper factorisations")
+    rcond_min: float = setting(1e-13, "smallest reciprocal condition number accepted before a "
+                               "system is declared singular", range=Range(0.0, 1.0, open_lo=True))
+
+    def __post_init__(self):
+        if self.top % 2:
+            raise ConfigError(f"[bem] top = {self.top}: must be even (markers symmetric about "
+                              f"the contact point x = 0), in [2, 100000]")
+        if not math.isfinite(self.min_spacing):
+            raise ConfigError(f"[bem] min_spacing = {self.min_spacing}: must be in (0, inf)")

@@ -1,0 +1,103 @@
+"""The exact Fourier solution as a solver (``solver = "fourier"``).
+
+Surface fields of the infinitely long layer (FORMULATION §5), from ``û_y(k, t)`` of
+:class:`exact.layer.ModalResponse` and the Filon rule of :mod:`exact.quadrature`:
+
+    u_y(x)   =  (1/π) ∫₀^∞ û_y cos kx dk          ∂u_y/∂x = −(1/π) ∫₀^∞ k û_y sin kx dk
+    u_x(x)   = −(1/π) ∫₀^∞ R û_y sin kx dk        ∂u_x/∂x = −(1/π) ∫₀^∞ k R û_y cos kx dk
+
+Every field at every time is one product of a fixed weight matrix with the modal amplitudes.
+The finite length ``L`` does not enter (it sets only the extent of the sampled profile).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from typing import Iterator
+
+import numpy as np
+
+from ridge.config import RunConfig
+from ridge.loads import gaussian_hat
+from ridge.observables import Profile
+from ridge.parameters import Case, Parameters
+from ridge.timegrid import TimeGrid
+
+from .layer import ModalResponse
+from .options import FourierOptions
+from .quadrature import PanelRule, panel_edges
+
+__all__ = ["FourierLayer", "FourierSolver", "create"]
+
+
+class FourierLayer:
+    """Exact surface fields of the infinite layer for one set of parameters."""
+
+    def __init__(self, params: Parameters, options: FourierOptions | None = None, order: int = 2):
+        self.params, self.order = params, order
+        self.options = options = options or FourierOptions()
+        edges = panel_edges(options.k_first, options.cutoff / params.m, options.panels_per_decade)
+        self.rule = PanelRule(edges, options.nodes_per_panel)
+        k = self.rule.k
+        self.modes = ModalResponse(params, k)
+        self.load_hat = params.gamma * gaussian_hat(k, params.m)  # f̂ = Γ e^{−k²m²/4}
+
+    def amplitude(self, case: Case, times=None, grid: TimeGrid | None = None) -> np.ndarray:
+        """``û_y(k_j, t)``, shape ``(n_k, n_t)``: closed form at ``times``, or the recursion on
+        ``grid`` (then the times are ``grid.times``)."""
+        case = Case(case)
+        modes = self.modes
+        if case is Case.STATIC:
+            n_t = 1 if times is None else len(np.atleast_1d(times))
+            A = np.repeat(modes.Ainf[:, None], n_t, axis=1)
+        elif self.options.time == "recursion":
+            if grid is None:
+                raise ValueError("[fourier] time = 'recursion' needs a time grid")
+            A = modes.recursion_response(grid, decay=(case is Case.DECAY), order=self.order)
+        else:
+            step = modes.step_response(times)
+            A = step if case is Case.GROWTH else modes.Ainf[:, None] - step
+        return self.load_hat[:, None] * A
+
+    def fields(self, case: Case, times=None, x=(0.0,), grid: TimeGrid | None = None) -> dict:
+        """``ux, uy, slope, dux`` at ``x`` for each time: arrays of shape ``(n_t, len(x))``."""
+        x = np.asarray(x, dtype=float)
+        xa, inverse = np.unique(np.abs(x), return_inverse=True)
+        Wc, Ws = self.rule.weights(xa)
+        F = self.amplitude(case, times, grid)
+        k, R = self.modes.k, self.modes.R
+        uy = (Wc @ F) / math.pi
+        slope = -(Ws @ (k[:, None] * F)) / math.pi
+        ux = -(Ws @ (R[:, None] * F)) / math.pi
+        dux = -(Wc @ ((k * R)[:, None] * F)) / math.pi
+        sign = np.sign(x)
+        return {  # u_y, ∂u_x/∂x even in x; u_x, ∂u_y/∂x odd
+            "uy": uy[inverse].T, "dux": dux[inverse].T,
+            "slope": (slope[inverse] * sign[:, None]).T, "ux": (ux[inverse] * sign[:, None]).T,
+        }
+
+
+class FourierSolver:
+    def __init__(self, config: RunConfig, x: np.ndarray, grid: TimeGrid | None):
+        self.config, self.x, self.grid = config, np.asarray(x, dtype=float), grid
+        opts = config.section("fourier")
+        self.layer = FourierLayer(config.params, opts, order=config.time.order)
+        self.info = {"method": "exact Fourier solution of the infinitely long layer (Filon quadrature)",
+                     "modes": self.layer.rule.size, "time": opts.time}
+
+    def run(self) -> Iterator[tuple[float, Profile]]:
+        t0 = _time.perf_counter()
+        case = self.config.case
+        if case is Case.STATIC:
+            times = np.array([math.inf])
+        else:
+            times = self.grid.times
+        f = self.layer.fields(case, times, self.x, self.grid)
+        self.info["solve_seconds"] = _time.perf_counter() - t0
+        for i, t in enumerate(times):
+            yield float(t), Profile(self.x, f["ux"][i], f["uy"][i], f["slope"][i], f["dux"][i])
+
+
+def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None, fields_dir=None) -> FourierSolver:
+    return FourierSolver(config, x, grid)

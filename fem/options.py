@@ -1,0 +1,20 @@
+"""The ``[fem]`` section (no dolfinx import here: the config loader reads it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ridge.schema import Range, setting
+
+__all__ = ["FemOptions"]
+
+
+@dataclass(frozen=True)
+class FemOptions:
+    """The ``[fem]`` section: Taylor–Hood P2–P1, MUMPS, the Zener recursion."""
+
+    load_quadrature: int = setting(12, "quadrature degree of the Gaussian load on ds(top)",
+                                   range=Range(2, 30))
+    mumps_ordering: str = setting("auto", "MUMPS ordering ICNTL(7)",
+                                  choices=("auto", "amd", "amf", "scotch", "pord", "metis", "qamd"))
+    check_finite: bool = setting(True, "stop with SolverError when a step gives NaN/inf")

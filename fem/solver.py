@@ -1,0 +1,378 @@
+"""Taylor–Hood P2–P1 solver of the incompressible Zener layer with solid surface tension.
+
+Strong form (FORMULATION §1, dimensionless, ``γs = 1``): on ``Ω = (−L/2, L/2) × (−1, 0)``::
+
+    div σ = 0,  div u = 0,  σ = −p I + 2G ε(u) + 2h,  dh/dt = G1 dε/dt − h/τ  (τ = G/G1)
+    u = 0 on the base y = −1 and the ends x = ±L/2;
+    σ_xy = 0,  σ_yy = f(x, t) + γs ∂²u_y/∂x²  on the top y = 0,  f = Γ(t) e^{−x²/m²}/(√π m).
+
+Weak form (§3): find ``(u, p)`` with ``u = 0`` on base and ends such that for all ``(v, q)``::
+
+    ∫ 2G ε(u):ε(v) + 2h:ε(v) − p div v − q div u dx + γs ∫_top ∂x u_y ∂x v_y ds = ∫_top f v_y ds
+
+Time stepping: the recursion for the Maxwell-arm stress, exact for strain linear in time over
+a step (Simo & Hughes, *Computational Inelasticity*, Springer 1998, ch. 10,
+DOI 10.1007/b98904)::
+
+    h_{n+1} = e h_n + G1 β (ε_{n+1} − ε_n),   e = e^{−Δt/τ},  β = (τ/Δt)(1 − e)
+
+Storage of ``h``: because ``ε`` is linear in ``u`` and the recursion is linear,
+``h_n = ε(w_n)`` exactly for the displacement-space vector ``w`` obeying the same recursion,
+``w_{n+1} = e w_n + G1 β (u_{n+1} − u_n)``. This *is* the DG1 tensor storage of ``h``
+(``ε`` of a P2 field is exactly DG1) without its cost: with ``K`` the assembled
+``∫ 2 ε(u):ε(v)`` matrix the history load ``∫ 2h_n:ε(v)`` is ``K w_n`` — one SpMV per step, no
+per-step form assembly, one extra vector of memory. Quadrature storage would need a per-step
+assembly of the history form and ``O(cells × points × 3)`` memory for the same numbers.
+
+Each step solves, with ``μ = G + G1 β`` (constant within a block of constant ``Δt``)::
+
+    [μ K + B + S] x_{n+1} = Γ(t_{n+1}) F₁ − K (e w_n − G1 β u_n)
+
+``B`` the pressure coupling, ``S`` the surface tension, ``F₁`` the unit-strength load. The
+matrix ``μ K + B + S`` is formed from assembled PETSc matrices (``axpy`` on one fixed
+nonzero pattern, so MUMPS reuses its symbolic analysis); MUMPS factorises once per block and
+only back-substitutes inside it. ``0⁺`` is the limit ``Δt → 0`` (``e = β = 1``): ``μ = G + G1``.
+
+Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``u = w = 0``),
+``Γ = γ`` for ``t ≥ 0⁺``. ``decay`` starts from the relaxed static state (``u = u_s``,
+``w = 0``: the Maxwell arm has relaxed under the constant load) and ``Γ = 0`` for ``t ≥ 0⁺``;
+it is integrated directly, not by superposition.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ridge.config import RunConfig
+from ridge.loads import line_force
+from ridge.observables import Profile
+from ridge.parameters import Case
+from ridge.solvers import SolverError
+from ridge.timegrid import TimeGrid
+
+__all__ = ["create", "FemSolver"]
+
+
+def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
+           fields_dir: Path | None = None, comm=None) -> "FemSolver":
+    """The :mod:`ridge.solvers` entry point."""
+    return FemSolver(config, x, grid, fields_dir, comm)
+
+
+class FemSolver:
+    """Builds the mesh, the spaces, the matrices and the sampler; :meth:`run` steps in time."""
+
+    def __init__(self, config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
+                 fields_dir: Path | None = None, comm=None):
+        from meshes.options import check_against_load
+
+        t_start = time.perf_counter()
+        self.config = config
+        self.params = p = config.params
+        self.case = Case(config.case)
+        self.grid = grid
+        if self.case is not Case.STATIC and grid is None:
+            raise ValueError(f"case {self.case}: a TimeGrid is required")
+        self.mesh_options = config.section("mesh")
+        self.options = config.section("fem")
+        # Bad mesh input fails here, in one line, before gmsh runs.
+        mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
+        for msg in mesh_warnings:
+            warnings.warn(msg, stacklevel=2)
+        self.x = np.asarray(x, dtype=float)
+        self.fields_dir = Path(fields_dir) if fields_dir is not None else None
+        self.info: dict = {"solver": "fem", "element": "Taylor-Hood P2-P1",
+                           "history_storage": "displacement-space vector w, h = eps(w) (= DG1)",
+                           "warnings": list(mesh_warnings), "timings": {}}
+
+        from mpi4py import MPI
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        self.info["mpi_ranks"] = self.comm.size
+        self._setup()
+        self.info["timings"]["setup"] = time.perf_counter() - t_start
+
+    # --- building ---------------------------------------------------------------------------
+    def _setup(self):
+        import dolfinx.fem.petsc as fpetsc
+        import ufl
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        from meshes.builder import load_mesh
+
+        from .sampling import TopSampler
+
+        p, T = self.params, self.info["timings"]
+        t0 = time.perf_counter()
+        mesh, _cell_tags, facet_tags, groups, minfo = load_mesh(self.comm, self.mesh_options, p.L)
+        T["mesh"] = time.perf_counter() - t0
+        self.mesh = mesh
+        self.info["mesh"] = minfo
+        self.info["cells"] = minfo["cells"]
+        self.info["min_angle_deg"] = minfo["min_angle_deg"]
+
+        t0 = time.perf_counter()
+        cell = mesh.ufl_cell()
+        P2 = ufl.VectorElement("Lagrange", cell, 2)
+        P1 = ufl.FiniteElement("Lagrange", cell, 1)
+        W = fem.FunctionSpace(mesh, ufl.MixedElement([P2, P1]))
+        self.W = W
+        V, _ = W.sub(0).collapse()
+        self.V = V
+        self.info["dofs"] = int(W.dofmap.index_map.size_global * W.dofmap.index_map_bs)
+
+        fdim = mesh.topology.dim - 1
+        clamped = np.concatenate([facet_tags.indices[facet_tags.values == groups[g]]
+                                  for g in ("base", "ends")])
+        zero = fem.Function(V)
+        dofs = fem.locate_dofs_topological((W.sub(0), V), fdim, clamped)
+        self.bcs = [fem.dirichletbc(zero, dofs, W.sub(0))]
+
+        u, pr = ufl.TrialFunctions(W)
+        v, q = ufl.TestFunctions(W)
+        ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags)
+        ds_top = ds(groups["top"])
+        eps = ufl.sym
+        k_form = ufl.inner(2 * eps(ufl.grad(u)), eps(ufl.grad(v))) * ufl.dx
+        # pressure coupling and surface tension γs ∫ ∂x u_y ∂x v_y (γs = 1 in these units)
+        b_form = (-pr * ufl.div(v) - q * ufl.div(u)) * ufl.dx \
+            + 1.0 * ufl.Dx(u[1], 0) * ufl.Dx(v[1], 0) * ds_top
+        xc = ufl.SpatialCoordinate(mesh)
+        gauss = ufl.exp(-(xc[0] / p.m) ** 2) / (math.sqrt(math.pi) * p.m)
+        deg = self.options.load_quadrature
+        f_form = gauss * v[1] * ds(groups["top"], metadata={"quadrature_degree": deg})
+        load_check = gauss * ds(groups["top"], metadata={"quadrature_degree": deg})
+
+        a_pattern = fem.form(k_form + b_form)
+        self._k_form, self._b_form = fem.form(k_form), fem.form(b_form)
+        f_compiled = fem.form(f_form)
+        T["forms"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        self.K = fpetsc.create_matrix(a_pattern)
+        fpetsc.assemble_matrix(self.K, self._k_form, bcs=self.bcs, diagonal=0.0)
+        self.K.assemble()
+        self.A_base = fpetsc.create_matrix(a_pattern)
+        fpetsc.assemble_matrix(self.A_base, self._b_form, bcs=self.bcs, diagonal=1.0)
+        self.A_base.assemble()
+        self.A = self.A_base.duplicate(copy=True)
+        self.F1 = fpetsc.create_vector(f_compiled)
+        with self.F1.localForm() as loc:
+            loc.set(0.0)
+        fpetsc.assemble_vector(self.F1, f_compiled)
+        self.F1.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fpetsc.set_bc(self.F1, self.bcs)
+        integral = self.comm.allreduce(fem.assemble_scalar(fem.form(load_check)))
+        self.info["load_integral_error"] = float(integral - 1.0)
+        T["assembly"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        self.sampler = TopSampler(W, facet_tags, groups["top"], self.x)
+        T["sampler"] = time.perf_counter() - t0
+
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setType("preonly")
+        pc = ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType("mumps")
+        ksp.setOperators(self.A)
+        self.ksp = ksp
+        self._pc = pc
+        self._mu = None
+        self.info["factorisations"] = 0
+        self.info["solves"] = 0
+        T["factorise"] = 0.0
+        T["solve"] = 0.0
+        T["sample"] = 0.0
+
+    # --- linear algebra ---------------------------------------------------------------------
+    def _factorise(self, mu: float, step: int, t: float):
+        """``A = μ K + B + S`` on the fixed pattern, then a MUMPS numeric factorisation."""
+        from petsc4py import PETSc
+
+        t0 = time.perf_counter()
+        same = PETSc.Mat.Structure.SAME_NONZERO_PATTERN
+        self.A_base.copy(self.A, structure=same)
+        self.A.axpy(mu, self.K, structure=same)
+        try:
+            if self.options.mumps_ordering != "auto" and self.info["factorisations"] == 0:
+                orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
+                self._pc.setFactorSetUpSolverType()
+                self._pc.getFactorMatrix().setMumpsIcntl(7, orders[self.options.mumps_ordering])
+            self.ksp.setOperators(self.A)
+            self.ksp.setUp()
+        except PETSc.Error as exc:
+            raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}; {exc})",
+                              step, t) from None
+        self._mu = mu
+        self.info["factorisations"] += 1
+        self.info["timings"]["factorise"] += time.perf_counter() - t0
+
+    def _mumps_info(self) -> str:
+        try:
+            F = self._pc.getFactorMatrix()
+            return f"INFOG(1) = {F.getMumpsInfog(1)}, INFOG(2) = {F.getMumpsInfog(2)}"
+        except Exception:
+            return "no MUMPS info"
+
+    def _solve(self, rhs, out, step: int, t: float):
+        from petsc4py import PETSc
+
+        t0 = time.perf_counter()
+        try:
+            self.ksp.solve(rhs, out.vector)
+        except PETSc.Error as exc:
+            raise SolverError(f"MUMPS solve failed ({self._mumps_info()}; {exc})", step, t) from None
+        reason = self.ksp.getConvergedReason()
+        if reason < 0:
+            raise SolverError(f"MUMPS solve failed (KSP reason {reason}, {self._mumps_info()})",
+                              step, t)
+        out.x.scatter_forward()
+        self.info["solves"] += 1
+        self.info["timings"]["solve"] += time.perf_counter() - t0
+
+    def _profile(self, state, step: int, t: float) -> Profile:
+        t0 = time.perf_counter()
+        s = self.sampler.sample(state.x.array)
+        prof = Profile(x=self.x, ux=s["ux"], uy=s["uy"], slope=s["slope"], dux=s["dux"])
+        self.info["timings"]["sample"] += time.perf_counter() - t0
+        if self.options.check_finite and not prof.finite():
+            raise SolverError("non-finite displacement (NaN/inf) in the solution", step, t)
+        return prof
+
+    # --- stepping ---------------------------------------------------------------------------
+    def run(self) -> Iterator[tuple[float, Profile]]:
+        from dolfinx import fem
+
+        p = self.params
+        G, G1, tau = p.G, p.G1, p.tau
+        W = self.W
+        rhs = self.F1.duplicate()
+        t_run = time.perf_counter()
+        writer = _FieldWriter(self) if self.fields_dir is not None and \
+            self.config.output.fields else None
+        snapshots = sorted(set(float(s) for s in self.config.output.snapshots))
+
+        def set_rhs(force, history=None):
+            # rhs = Γ F₁ − K history   (K has zero rows on the clamped DOFs)
+            self.F1.copy(rhs)
+            rhs.scale(force)
+            if history is not None:
+                self.K.mult(history, self._Kh)
+                rhs.axpy(-1.0, self._Kh)
+
+        self._Kh = self.F1.duplicate()
+        u_prev, u_new = fem.Function(W), fem.Function(W)
+        w = fem.Function(W)  # Maxwell-arm history: h = ε(w)   (its pressure part is unused)
+        hist = self.F1.duplicate()
+
+        if self.case is Case.STATIC:
+            self._factorise(G, 0, math.inf)
+            set_rhs(p.gamma)
+            self._solve(rhs, u_new, 0, math.inf)
+            prof = self._profile(u_new, 0, math.inf)
+            if writer:
+                writer.write(u_new, None, math.inf)
+                writer.close()
+            self.info["timings"]["run"] = time.perf_counter() - t_run
+            yield math.inf, prof
+            return
+
+        if self.case is Case.DECAY:  # the relaxed state under the load: μ = G, h = 0
+            self._factorise(G, 0, -0.0)
+            set_rhs(p.gamma)
+            self._solve(rhs, u_prev, 0, -0.0)
+
+        # 0⁺: Δt → 0, e = β = 1, μ = G + G1;  history e w − G1 u_prev = −G1 u_prev (w = 0)
+        self._factorise(G + G1, 0, 0.0)
+        w.vector.copy(hist)
+        hist.axpby(-G1, 1.0, u_prev.vector)
+        set_rhs(line_force(self.case, p.gamma, 0.0), hist)
+        self._solve(rhs, u_new, 0, 0.0)
+        w.vector.axpy(G1, u_new.vector)
+        w.vector.axpy(-G1, u_prev.vector)
+        w.x.scatter_forward()
+        u_prev, u_new = u_new, u_prev
+        prof = self._profile(u_prev, 0, 0.0)
+        if writer and 0.0 in snapshots:
+            writer.write(u_prev, w, 0.0)
+        yield 0.0, prof
+
+        e = beta = None
+        for step in self.grid.steps():
+            if step.first_in_block or e is None:
+                e = math.exp(-step.dt / tau)
+                beta = -math.expm1(-step.dt / tau) * tau / step.dt
+                mu = G + G1 * beta
+                if mu != self._mu:
+                    self._factorise(mu, step.index, step.t)
+            # history e w_n − G1 β u_n
+            w.vector.copy(hist)
+            hist.axpby(-G1 * beta, e, u_prev.vector)
+            set_rhs(line_force(self.case, p.gamma, step.t), hist)
+            self._solve(rhs, u_new, step.index, step.t)
+            # w_{n+1} = e w_n + G1 β (u_{n+1} − u_n)
+            w.vector.scale(e)
+            w.vector.axpy(G1 * beta, u_new.vector)
+            w.vector.axpy(-G1 * beta, u_prev.vector)
+            u_prev, u_new = u_new, u_prev
+            prof = self._profile(u_prev, step.index, step.t)
+            if writer and any(abs(step.t - s) <= 1e-9 * max(1.0, s) for s in snapshots):
+                w.x.scatter_forward()
+                writer.write(u_prev, w, step.t)
+            self.info["timings"]["run"] = time.perf_counter() - t_run
+            yield step.t, prof
+        self.info["timings"]["run"] = time.perf_counter() - t_run
+        if writer:
+            writer.close()
+
+
+class _FieldWriter:
+    """ParaView fields at the snapshots: ``u`` (P2, written as it is), ``p`` (P1) and the
+    Maxwell-arm stress ``2h = 2ε(w)`` interpolated into DG1 (exact: ε of P2 is DG1)."""
+
+    def __init__(self, solver: FemSolver):
+        import ufl
+        from dolfinx import fem, io
+
+        self.solver = solver
+        mesh, W = solver.mesh, solver.W
+        d = solver.fields_dir
+        d.mkdir(parents=True, exist_ok=True)
+        self.V, self._V_to_W = W.sub(0).collapse()
+        self.Q, self._Q_to_W = W.sub(1).collapse()
+        T = fem.FunctionSpace(mesh, ufl.TensorElement("DG", mesh.ufl_cell(), 1))
+        self.u = fem.Function(self.V, name="u")
+        self.p = fem.Function(self.Q, name="p")
+        self.h2 = fem.Function(T, name="maxwell_stress_2h")
+        self._wu = fem.Function(self.V)
+        self._expr = fem.Expression(2 * ufl.sym(ufl.grad(self._wu)),
+                                    T.element.interpolation_points())
+        comm = mesh.comm
+        self.files = {"u": io.VTKFile(comm, str(d / "u.pvd"), "w"),
+                      "p": io.VTKFile(comm, str(d / "p.pvd"), "w"),
+                      "h": io.VTKFile(comm, str(d / "maxwell_stress.pvd"), "w")}
+        self.times: list[float] = []
+
+    def write(self, state, w, t: float):
+        tt = 1e30 if math.isinf(t) else t  # VTK needs a finite time: static = "∞"
+        self.u.x.array[:] = state.x.array[self._V_to_W]
+        self.p.x.array[:] = state.x.array[self._Q_to_W]
+        self.files["u"].write_function(self.u, tt)
+        self.files["p"].write_function(self.p, tt)
+        if w is not None:
+            self._wu.x.array[:] = w.x.array[self._V_to_W]
+            self.h2.interpolate(self._expr)
+            self.files["h"].write_function(self.h2, tt)
+        self.times.append(t)
+        self.solver.info["fields"] = {"dir": str(self.solver.fields_dir), "times": self.times}
+
+    def close(self):
+        for f in self.files.values():
+            f.close()

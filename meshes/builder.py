@@ -1,0 +1,209 @@
+"""The graded gmsh mesh of the layer ``(−L/2, L/2) × (−1, 0)``, cached as ``.msh``.
+
+Geometry: the rectangle with an extra corner point at the contact point ``(0, 0)`` on the top
+line, so a mesh node sits exactly there and the top is two lines meeting at it. Physical groups
+(looked up by name by the solver): ``top`` (``y = 0``), ``base`` (``y = −1``), ``ends``
+(``x = ±L/2``), ``layer`` (the surface).
+
+Element size: ``h(d) = min(h_min + rate·d, h_max)`` with ``d`` the distance to ``(0, 0)``,
+imposed through a gmsh size callback (no size from points, curvature or boundary extension), so
+it is honoured the same way along the top line and in the bulk. ``Geometry.Tolerance`` is set
+far below ``h_min`` so that ``h_min`` down to ``1e−9`` works.
+
+gmsh runs on rank 0 only; the file is cached in ``meshes/cache/<hash of the parameters>.msh``
+(and exported with meshio to ``.xdmf`` for ParaView); the other ranks wait at a barrier and
+receive their part of the mesh from dolfinx's distributor.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .options import MeshOptions
+
+__all__ = ["CACHE_DIR", "GROUPS", "cache_path", "build_msh", "load_mesh", "mesh_quality"]
+
+CACHE_DIR = Path(__file__).resolve().parent / "cache"
+BUILDER_VERSION = 1
+#: physical group name -> tag written to the .msh
+GROUPS = {"top": 1, "base": 2, "ends": 3, "layer": 10}
+ALGORITHMS = {"meshadapt": 1, "delaunay": 5, "frontal": 6}
+
+
+def cache_path(options: MeshOptions, L: float, directory: Path | None = None) -> Path:
+    import gmsh
+
+    key = {**options.key(L), "builder": BUILDER_VERSION, "gmsh": gmsh.__version__}
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    return Path(directory or CACHE_DIR) / f"layer-{digest}.msh"
+
+
+def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False) -> dict:
+    """Mesh the layer with gmsh and write ``path`` (call on one rank only). Returns stats."""
+    import gmsh
+
+    t0 = time.perf_counter()
+    half = 0.5 * L
+    h_min, rate, h_max = options.h_min, options.rate, options.h_max
+    initialized = gmsh.isInitialized()
+    if not initialized:
+        gmsh.initialize(["-noenv"] if hasattr(gmsh, "isInitialized") else [])
+    try:
+        gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
+        gmsh.option.setNumber("General.Verbosity", 2 if verbose else 0)
+        gmsh.model.add("layer")
+        gmsh.option.setNumber("Geometry.Tolerance", min(1e-10, 1e-3 * h_min))
+        gmsh.option.setNumber("Geometry.ToleranceBoolean", min(1e-10, 1e-3 * h_min))
+        geo = gmsh.model.geo
+        p_bl = geo.addPoint(-half, -1.0, 0.0)
+        p_br = geo.addPoint(half, -1.0, 0.0)
+        p_tr = geo.addPoint(half, 0.0, 0.0)
+        p_c = geo.addPoint(0.0, 0.0, 0.0)
+        p_tl = geo.addPoint(-half, 0.0, 0.0)
+        l_base = geo.addLine(p_bl, p_br)
+        l_right = geo.addLine(p_br, p_tr)
+        l_top_r = geo.addLine(p_tr, p_c)
+        l_top_l = geo.addLine(p_c, p_tl)
+        l_left = geo.addLine(p_tl, p_bl)
+        loop = geo.addCurveLoop([l_base, l_right, l_top_r, l_top_l, l_left])
+        surf = geo.addPlaneSurface([loop])
+        geo.synchronize()
+        for name, dim, ents in (("top", 1, [l_top_l, l_top_r]), ("base", 1, [l_base]),
+                                ("ends", 1, [l_left, l_right]), ("layer", 2, [surf])):
+            gmsh.model.addPhysicalGroup(dim, ents, GROUPS[name])
+            gmsh.model.setPhysicalName(dim, GROUPS[name], name)
+
+        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h_min)
+        gmsh.option.setNumber("Mesh.MeshSizeMax", h_max)
+        gmsh.option.setNumber("Mesh.Algorithm", ALGORITHMS[options.algorithm])
+        gmsh.option.setNumber("Mesh.ElementOrder", 1)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+
+        def size(dim, tag, x, y, z, lc):
+            return min(h_min + rate * math.hypot(x, y), h_max)
+
+        gmsh.model.mesh.setSizeCallback(size)
+        gmsh.model.mesh.generate(2)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.part.msh")
+        gmsh.write(str(tmp))
+        os.replace(tmp, path)
+        stats = _gmsh_stats(gmsh)
+    finally:
+        gmsh.model.remove() if gmsh.isInitialized() else None
+        if not initialized:
+            gmsh.finalize()
+    stats["build_seconds"] = time.perf_counter() - t0
+    return stats
+
+
+def _gmsh_stats(gmsh) -> dict:
+    types, tags, nodes = gmsh.model.mesh.getElements(2)
+    n_cells = sum(len(t) for t in tags)
+    return {"cells": int(n_cells)}
+
+
+def mesh_quality(points: np.ndarray, triangles: np.ndarray) -> dict:
+    """Minimum interior angle (degrees) and smallest/largest edge of a triangulation."""
+    p = points[:, :2][triangles]  # (n, 3, 2)
+    e = np.roll(p, -1, axis=1) - p  # edges i -> i+1
+    lengths = np.linalg.norm(e, axis=2)
+    angles = []
+    for i in range(3):
+        a, b = -e[:, i - 1], e[:, i]  # edges leaving vertex i
+        cos = np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+        angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return {"min_angle_deg": float(np.min(angles)), "h_smallest": float(lengths.min()),
+            "h_largest": float(lengths.max())}
+
+
+def export_xdmf(msh: Path) -> Path:
+    """Write the triangles of ``msh`` with their physical tags to ``.xdmf`` (meshio)."""
+    import meshio
+
+    m = meshio.read(msh)
+    tri = m.get_cells_type("triangle")
+    out = msh.with_suffix(".xdmf")
+    meshio.write(out, meshio.Mesh(points=m.points[:, :2], cells=[("triangle", tri)]))
+    return out
+
+
+def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = None):
+    """Build (rank 0, unless cached) and distribute the mesh.
+
+    Returns ``(mesh, cell_tags, facet_tags, groups, info)`` with ``groups`` the name -> tag map
+    read from the file's physical names (on rank 0, broadcast) and ``info`` the mesh metadata
+    (cells, minimum angle, build/load seconds, cache file).
+    """
+    import gmsh
+    from dolfinx.io import gmshio
+
+    rank = comm.rank
+    path = cache_path(options, L, directory) if rank == 0 else None
+    path = comm.bcast(path, root=0)
+    info: dict = {"file": str(path)}
+    error = None
+    if rank == 0:
+        try:
+            if options.cache and path.exists():
+                info["cached"] = True
+            else:
+                info["cached"] = False
+                info.update(build_msh(options, L, path))
+                if options.export_xdmf:
+                    try:
+                        info["xdmf"] = str(export_xdmf(path))
+                    except Exception as exc:  # inspection only: never fatal
+                        info["xdmf_error"] = f"{type(exc).__name__}: {exc}"
+        except Exception as exc:
+            error = f"mesh generation failed: {type(exc).__name__}: {exc}"
+    error = comm.bcast(error, root=0)
+    if error:
+        raise RuntimeError(error)
+
+    t0 = time.perf_counter()
+    groups = None
+    if rank == 0:
+        init = not gmsh.isInitialized()
+        if init:
+            gmsh.initialize()
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("layer-from-file")
+        gmsh.merge(str(path))
+        groups = {gmsh.model.getPhysicalName(d, t): t for d, t in gmsh.model.getPhysicalGroups()}
+        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+        gmsh.model.remove()
+        if init:
+            gmsh.finalize()
+    else:
+        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(None, comm, 0, gdim=2)
+    groups = comm.bcast(groups, root=0)
+    missing = [g for g in ("top", "base", "ends") if g not in groups]
+    if missing:
+        raise RuntimeError(f"{path}: physical groups {missing} missing (found {sorted(groups)})")
+    info["load_seconds"] = time.perf_counter() - t0
+
+    # global statistics
+    tdim = mesh.topology.dim
+    n_local = mesh.topology.index_map(tdim).size_local
+    tri = mesh.geometry.dofmap.array.reshape(-1, 3)[:n_local]
+    q = mesh_quality(mesh.geometry.x, tri) if n_local else {
+        "min_angle_deg": 180.0, "h_smallest": math.inf, "h_largest": 0.0}
+    from mpi4py import MPI
+
+    info["cells"] = int(comm.allreduce(n_local, op=MPI.SUM))
+    info["vertices"] = int(mesh.topology.index_map(0).size_global)
+    info["min_angle_deg"] = float(comm.allreduce(q["min_angle_deg"], op=MPI.MIN))
+    info["h_smallest"] = float(comm.allreduce(q["h_smallest"], op=MPI.MIN))
+    info["h_largest"] = float(comm.allreduce(q["h_largest"], op=MPI.MAX))
+    return mesh, cell_tags, facet_tags, groups, info

@@ -1,0 +1,141 @@
+"""Boundary discretisation of the layer ``(−L/2, L/2) × (−H, 0)`` (``H = 1``).
+
+Element choice (documented in the issue note and tested):
+
+- **straight constant elements**, one unknown vector per element, **collocated at the element
+  midpoint** (the "marker"). No collocation point ever sits on a corner, so the traction jumps
+  at the four corners never have to be represented by a single nodal value: each side carries
+  its own tractions, and the free term at every collocation point is that of a smooth point
+  (``½ δ_ij``, recovered from the rigid-body identity, see :func:`kernels.free_term`).
+- With constant densities on straight segments every boundary integral is done **analytically**
+  (:mod:`bem_reference.kernels`), so there is no quadrature error, no near-singular integration
+  problem next to the corners or between the very unequal elements of the graded top, and the
+  log-singular self-integral is exact.
+- Midpoint collocation of constant elements is second order: errors ``O(h²)`` in the
+  displacements and tractions for smooth data (measured in ``tests/test_bem.py``).
+
+Layout (the paper's, Chan 2022 §2.1): ``ends`` elements of equal length on each clamped end,
+``base`` on the bonded base, ``top`` on the free top (even, symmetric about ``x = 0``) with
+lengths ``d q^k``, ``k = 0 … top/2 − 1`` on each half, ``d`` = ``min_spacing`` (the distance between
+the two central markers) and ``q`` solved so the half reaches ``L/2``.
+
+Normals point **out of** the layer. Element order: base (left to right), right end (bottom to
+top), top (left to right, ascending ``x``), left end (top to bottom).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ridge.schema import ConfigError
+
+__all__ = ["Boundary", "graded_half", "build_boundary", "check_layout", "rectangle"]
+
+SIDES = ("base", "right", "top", "left")
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Straight elements ``[A_e, B_e]`` with outward unit normals, and the side of each."""
+
+    A: np.ndarray       #: (N, 2) start points
+    B: np.ndarray       #: (N, 2) end points
+    normal: np.ndarray  #: (N, 2) outward unit normals
+    side: np.ndarray    #: (N,) side index into :data:`SIDES`
+
+    @property
+    def n(self) -> int:
+        return len(self.A)
+
+    @property
+    def mid(self) -> np.ndarray:
+        """Collocation points (the markers): element midpoints."""
+        return 0.5 * (self.A + self.B)
+
+    @property
+    def length(self) -> np.ndarray:
+        return np.hypot(*(self.B - self.A).T)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return (self.B - self.A) / self.length[:, None]
+
+    def on(self, name: str) -> np.ndarray:
+        """Indices of the elements of side ``name``."""
+        return np.nonzero(self.side == SIDES.index(name))[0]
+
+
+def graded_half(half: float, n: int, d: float) -> np.ndarray:
+    """Nodes ``0 = x_0 < … < x_n = half`` with lengths ``d q^k``; ``q ≥ 1`` solves
+    ``d (q^n − 1)/(q − 1) = half``. Raises ValueError when ``n d > half`` (no growth possible)."""
+    if n * d > half * (1 + 1e-12):
+        raise ValueError(f"{n} elements of at least {d:g} do not fit in {half:g}")
+    if abs(n * d - half) <= 1e-12 * half:
+        q = 1.0
+    else:
+        f = lambda lq: d * math.expm1(n * lq) / math.expm1(lq) - half  # noqa: E731
+        lq = brentq(f, 1e-14, 700.0 / n, xtol=1e-15, rtol=1e-15, maxiter=500)
+        q = math.exp(lq)
+    lengths = d * q ** np.arange(n)
+    nodes = np.concatenate([[0.0], np.cumsum(lengths)])
+    nodes[-1] = half
+    return nodes
+
+
+def rectangle(x0: float, x1: float, y0: float, y1: float, top_nodes: np.ndarray,
+              n_ends: int, n_base: int) -> Boundary:
+    """Elements of the rectangle ``[x0, x1] × [y0, y1]``; the top uses the given nodes."""
+    A, B, nrm, side = [], [], [], []
+
+    def add(p, q_, normal, s):
+        A.append(p)
+        B.append(q_)
+        nrm.append(np.broadcast_to(normal, p.shape))
+        side.append(np.full(len(p), SIDES.index(s)))
+
+    xb = np.linspace(x0, x1, n_base + 1)
+    add(np.c_[xb[:-1], np.full(n_base, y0)], np.c_[xb[1:], np.full(n_base, y0)], (0.0, -1.0), "base")
+    ye = np.linspace(y0, y1, n_ends + 1)
+    add(np.c_[np.full(n_ends, x1), ye[:-1]], np.c_[np.full(n_ends, x1), ye[1:]], (1.0, 0.0), "right")
+    xt = np.asarray(top_nodes, dtype=float)
+    nt = len(xt) - 1
+    add(np.c_[xt[:-1], np.full(nt, y1)], np.c_[xt[1:], np.full(nt, y1)], (0.0, 1.0), "top")
+    ye = ye[::-1]
+    add(np.c_[np.full(n_ends, x0), ye[:-1]], np.c_[np.full(n_ends, x0), ye[1:]], (-1.0, 0.0), "left")
+    return Boundary(np.vstack(A), np.vstack(B), np.vstack(nrm).astype(float), np.concatenate(side))
+
+
+def top_nodes(L: float, n_top: int, d: float) -> np.ndarray:
+    right = graded_half(0.5 * L, n_top // 2, d)
+    return np.concatenate([-right[::-1], right[1:]])
+
+
+def check_layout(options, m: float, L: float) -> None:
+    """Reject layouts that cannot resolve the load or do not fit: one ConfigError line."""
+    half = 0.5 * L
+    n = options.top // 2
+    d = options.min_spacing
+    if d > m / 5:
+        raise ConfigError(f"[bem] min_spacing = {d:g}: too coarse to resolve the load of width "
+                          f"m = {m:g}; must be in (0, m/5] = (0, {m / 5:g}]")
+    if n * d >= half:
+        raise ConfigError(f"[bem] top = {options.top}: {n} markers per half at min_spacing = "
+                          f"{d:g} overfill L/2 = {half:g}; need min_spacing < L/top = "
+                          f"{half / n:g}")
+    nodes = graded_half(half, n, d)
+    k = int(np.searchsorted(nodes, m))  # element containing x = m (the load's edge)
+    h = nodes[min(k, n)] - nodes[min(k, n) - 1]
+    if h > m / 5:
+        raise ConfigError(f"[bem] top = {options.top}: too few markers to resolve the load: the "
+                          f"element at x = m = {m:g} is {h:.3g} long, must be <= m/5 = {m / 5:g} "
+                          f"(raise [bem] top or lower [bem] min_spacing)")
+
+
+def build_boundary(options, L: float) -> Boundary:
+    """The layer's boundary with the ``[bem]`` marker layout (``H = 1``)."""
+    return rectangle(-0.5 * L, 0.5 * L, -1.0, 0.0, top_nodes(L, options.top, options.min_spacing),
+                     options.ends, options.base)

@@ -55,6 +55,7 @@ from ridge.observables import Profile
 from ridge.parameters import Case
 from ridge.solvers import SolverError
 from ridge.timegrid import TimeGrid
+from ridge.zener import JUMP, zener_step
 
 __all__ = ["create", "FemSolver"]
 
@@ -276,6 +277,7 @@ class FemSolver:
             self._factorise(G, 0, math.inf)
             set_rhs(p.gamma)
             self._solve(rhs, u_new, 0, math.inf)
+            self.state = u_new
             prof = self._profile(u_new, 0, math.inf)
             if writer:
                 writer.write(u_new, None, math.inf)
@@ -289,8 +291,8 @@ class FemSolver:
             set_rhs(p.gamma)
             self._solve(rhs, u_prev, 0, -0.0)
 
-        # 0⁺: Δt → 0, e = β = 1, μ = G + G1;  history e w − G1 u_prev = −G1 u_prev (w = 0)
-        self._factorise(G + G1, 0, 0.0)
+        # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + G1;  history e w − G1 u_prev = −G1 u_prev
+        self._factorise(G + G1 * JUMP.b_new, 0, 0.0)
         w.vector.copy(hist)
         hist.axpby(-G1, 1.0, u_prev.vector)
         set_rhs(line_force(self.case, p.gamma, 0.0), hist)
@@ -304,24 +306,31 @@ class FemSolver:
             writer.write(u_prev, w, 0.0)
         yield 0.0, prof
 
-        e = beta = None
+        order = self.config.time.order
+        du_prev = fem.Function(W)  # u_n − u_{n−1} (the order-2 recursion's memory)
+        dt_prev = None  # the step after 0⁺ has no smooth predecessor: order 1
         for step in self.grid.steps():
-            if step.first_in_block or e is None:
-                e = math.exp(-step.dt / tau)
-                beta = -math.expm1(-step.dt / tau) * tau / step.dt
-                mu = G + G1 * beta
-                if mu != self._mu:
-                    self._factorise(mu, step.index, step.t)
-            # history e w_n − G1 β u_n
+            z = zener_step(step.dt, tau, dt_prev, order)
+            mu = G + G1 * z.b_new
+            if mu != self._mu:
+                self._factorise(mu, step.index, step.t)
+            # history e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1})
             w.vector.copy(hist)
-            hist.axpby(-G1 * beta, e, u_prev.vector)
+            hist.axpby(-G1 * z.b_new, z.decay, u_prev.vector)
+            if z.b_old != 0.0:
+                hist.axpy(G1 * z.b_old, du_prev.vector)
             set_rhs(line_force(self.case, p.gamma, step.t), hist)
             self._solve(rhs, u_new, step.index, step.t)
-            # w_{n+1} = e w_n + G1 β (u_{n+1} − u_n)
-            w.vector.scale(e)
-            w.vector.axpy(G1 * beta, u_new.vector)
-            w.vector.axpy(-G1 * beta, u_prev.vector)
+            # w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]
+            w.vector.scale(z.decay)
+            if z.b_old != 0.0:
+                w.vector.axpy(G1 * z.b_old, du_prev.vector)
+            u_new.vector.copy(du_prev.vector)
+            du_prev.vector.axpy(-1.0, u_prev.vector)
+            w.vector.axpy(G1 * z.b_new, du_prev.vector)
             u_prev, u_new = u_new, u_prev
+            dt_prev = step.dt
+            self.state = u_prev
             prof = self._profile(u_prev, step.index, step.t)
             if writer and any(abs(step.t - s) <= 1e-9 * max(1.0, s) for s in snapshots):
                 w.x.scatter_forward()

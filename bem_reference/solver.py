@@ -1,0 +1,124 @@
+"""``solver = "bem"``: the compact BEM core behind the :mod:`ridge.solvers` interface.
+
+``create(config, x, grid)`` builds the marker layout of ``[bem]``, assembles the boundary
+operators (exact element integrals, :mod:`bem_reference.kernels`), eliminates the clamped
+tractions (:mod:`bem_reference.system`) and marches the Zener recursion
+(:mod:`bem_reference.marching`). ``run()`` yields the top-surface :class:`Profile` at the
+requested ``x``.
+
+Profiles at the requested points (:func:`top_profile`): the unknowns are the element-midpoint
+(marker) displacements of the top. ``u_x``, ``u_y`` at any ``x`` come from the **not-a-knot
+cubic spline** through the markers and the two corners ``x = ±L/2`` (where ``u = 0``), and
+``∂u_y/∂x``, ``∂u_x/∂x`` are its derivatives: interpolation error ``O(h⁴)`` in the value and
+``O(h³)`` in the slope for smooth data on the smoothly graded markers (tested in
+``tests/test_bem.py``), far below the ``O(h²)`` of the collocation itself. The sample grid
+goes below the marker spacing at the contact point (``x_lo = m/100`` vs ``min_spacing``);
+those points fall between the two central markers ``±min_spacing/2``, where ``u`` varies on the
+load scale ``m ≫ min_spacing``, so the spline is accurate there too (``u_y(0)`` differs from
+the central marker value by ``~ f(0) d²/8``, a relative ``1e−9`` for the paper's case).
+BEM has no volume fields: ``fields_dir`` is ignored (noted in ``info``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ridge.observables import Profile
+from ridge.solvers import SolverError
+
+from .geometry import build_boundary, check_layout, top_nodes
+from .marching import march
+from .system import LayerSystem
+
+__all__ = ["create", "BemSolver", "top_profile"]
+
+
+def top_profile(nodes: np.ndarray, ux: np.ndarray, uy: np.ndarray, x: np.ndarray) -> Profile:
+    """Profile at ``x`` from the marker values: cubic spline through the midpoints and the
+    clamped corners (``u = 0``), differentiated for the slopes."""
+    nodes = np.asarray(nodes, float)
+    mid = 0.5 * (nodes[1:] + nodes[:-1])
+    xs = np.concatenate([[nodes[0]], mid, [nodes[-1]]])
+    sx = CubicSpline(xs, np.concatenate([[0.0], ux, [0.0]]), bc_type="not-a-knot")
+    sy = CubicSpline(xs, np.concatenate([[0.0], uy, [0.0]]), bc_type="not-a-knot")
+    x = np.asarray(x, float)
+    return Profile(x=x, ux=sx(x), uy=sy(x), slope=sy(x, 1), dux=sx(x, 1))
+
+
+class BemSolver:
+    def __init__(self, config, x, grid, fields_dir: Path | None = None):
+        self.config, self.x, self.grid = config, np.asarray(x, float), grid
+        self.opts = opts = config.section("bem")
+        p = config.params
+        check_layout(opts, p.m, p.L)   # ConfigError: one line, exit 2
+        t0 = time.perf_counter()
+        self.nodes = top_nodes(p.L, opts.top, opts.min_spacing)
+        bd = build_boundary(opts, p.L)
+        layout = (f"ends = {opts.ends}, base = {opts.base}, top = {opts.top}, min_spacing = "
+                  f"{opts.min_spacing:g} (L = {p.L:g})")
+        try:
+            self.system = LayerSystem(bd, self.nodes, symmetry=opts.symmetry,
+                                      rcond_min=opts.rcond_min, layout=layout)
+        except np.linalg.LinAlgError as exc:
+            raise SolverError(str(exc)) from None
+        ell = np.diff(self.nodes)
+        half = ell[opts.top // 2:]
+        warnings = []
+        small = np.abs(self.x[self.x != 0]).min() if np.any(self.x != 0) else math.inf
+        if small < 0.5 * opts.min_spacing:
+            warnings.append(f"sample points down to |x| = {small:g} lie between the two central "
+                            f"markers (±{0.5 * opts.min_spacing:g}); values there are the cubic "
+                            f"interpolant's")
+        if fields_dir is not None:
+            warnings.append("bem has no volume fields: fields_dir ignored")
+        self.info = {
+            "solver": "bem",
+            "elements": "straight constant elements, midpoint collocation, exact integrals",
+            "markers": {"ends": opts.ends, "base": opts.base, "top": opts.top, "total": bd.n},
+            "min_spacing": opts.min_spacing,
+            "top_growth_ratio": float(half[1] / half[0]) if len(half) > 1 else 1.0,
+            "top_max_spacing": float(half.max()),
+            "unknowns": int(self.system.n_unknowns),
+            "symmetry": opts.symmetry,
+            "method": opts.method,
+            "interpolation": "not-a-knot cubic spline through the top markers and corners",
+            "t_assembly_s": time.perf_counter() - t0,
+            "warnings": warnings,
+        }
+
+    def run(self) -> Iterator[tuple[float, Profile]]:
+        cfg, stats = self.config, {}
+        t_start = time.perf_counter()
+        gen = march(self.system, cfg.params, cfg.case, self.grid, self.opts.method, stats)
+        times = [math.inf] if self.grid is None else self.grid.times
+        index = 0
+        while True:
+            try:
+                t, v = next(gen)
+            except StopIteration:
+                break
+            except np.linalg.LinAlgError as exc:  # step 0 is 0+ (or the static solve)
+                raise SolverError(str(exc), index, float(times[min(index, len(times) - 1)])) \
+                    from None
+            ux, uy = self.system.top_u(v)
+            prof = top_profile(self.nodes, ux, uy, self.x)
+            if not prof.finite():
+                raise SolverError("non-finite displacements", index, t)
+            self.info.update({"factorisations": stats.get("factorisations", 0),
+                              "t_factor_s": stats.get("t_factor", 0.0),
+                              "t_solve_s": stats.get("t_solve", 0.0),
+                              "t_history_s": stats.get("t_history", 0.0),
+                              "t_run_s": time.perf_counter() - t_start})
+            index += 1
+            yield t, prof
+
+
+def create(config, x, grid, fields_dir: Path | None = None) -> BemSolver:
+    """The BEM solver for ``config`` (its ``[bem]`` section), sampling the top at ``x``."""
+    return BemSolver(config, x, grid, fields_dir)

@@ -1,0 +1,188 @@
+"""The discrete boundary integral equation of the ridge problem, reduced to the top unknowns.
+
+At every collocation point ``x_m`` (all element midpoints) and time ``t``, FORMULATION §4 with
+the Zener hereditary operator ``𝒢 = (G ⊛ d/dt)`` (relaxation modulus ``G + G1 e^{−t/τ}``)::
+
+    𝒢[ c u + ∫_top T u dl ](x_m, t) = ∫_top U_iy t_y dl + ∫_clamped U t dl
+
+(``U`` per unit modulus; ``u = 0`` on the clamped base and ends, so the double layer runs over
+the top only). Unknowns: ``u`` on the top elements, ``t`` on the clamped elements. On the top
+``t_x = 0`` and ``t_y = f + γs ∂²u_y/∂x²``, discretised per element in flux form
+(:func:`surface_tension`), so with ``Dᵤ = free_term + double_layer`` (columns: top), ``S_c`` and
+``S_y`` the single-layer columns of the clamped tractions and of the top ``t_y``::
+
+    𝒢[Dᵤ u] − S_y (γs Δ₂ u_y) − S_c t_c = S_y f̄ ,     f̄ = element means of f
+
+Tractions do not pass through 𝒢 (the single-layer kernel's modulus was moved to the left);
+the clamped tractions are whatever each solve gives. They are eliminated once, independently
+of the time step, by the rows of the clamped collocation points: with ``K = S_tc S_cc⁻¹`` and
+``P = [I, −K]`` (top rows minus ``K`` × clamped rows)::
+
+    𝒢[B u] + C u = F f̄ ,     B = P Dᵤ,  C = −γs P S_y Δ₂,  F = P S_y
+
+so the hereditary state is the top-sized vector ``w = B u``. Each time step solves
+``(a B + C) u = rhs`` with ``a = G + G1 β(Δt)``; one LU per block of constant step. With
+``symmetry`` the mirror symmetry (``u_y`` even, ``u_x`` odd in ``x``; the discretisation is
+mirror symmetric) restricts everything to the right half, a quarter of the matrix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.special import erf, erfc
+
+from .geometry import Boundary
+from .kernels import double_layer, free_term, single_layer
+
+__all__ = ["surface_tension", "element_load", "boundary_operators", "LayerSystem", "mixed_solve"]
+
+
+def _interleave(idx):
+    idx = np.asarray(idx)
+    return np.column_stack([2 * idx, 2 * idx + 1]).ravel()
+
+
+def surface_tension(nodes: np.ndarray) -> np.ndarray:
+    """``Δ₂`` (nt × nt): element mean of ``∂²u_y/∂x²`` from piecewise-constant ``u_y`` on the top.
+
+    Flux (finite-volume) form consistent with constant elements: the mean over element ``i`` is
+    ``(s_{i+1} − s_i)/ℓ_i`` with the node slopes ``s_k = (u_k − u_{k−1})/(x̄_k − x̄_{k−1})``
+    between neighbouring midpoints, and at the clamped corners ``s_0 = u_0/(x̄_0 − x_0)``,
+    ``s_n = −u_{n−1}/(x_n − x̄_{n−1})`` (``u = 0`` at ``x = ±L/2``). The element forces
+    ``ℓ_i Δ₂u`` telescope, so the discrete surface tension transmits exactly the end slopes,
+    as the weak form ``γs ∫ ∂u_y ∂v_y`` does. Three-point, second order on the smoothly
+    graded top (first order where the grading ratio jumps)."""
+    nodes = np.asarray(nodes, float)
+    mid = 0.5 * (nodes[1:] + nodes[:-1])
+    ell = np.diff(nodes)
+    nt = len(mid)
+    xs = np.concatenate([[nodes[0]], mid, [nodes[-1]]])   # points carrying u (0 at the corners)
+    h = np.diff(xs)                                       # nt + 1 gaps
+    Gs = np.zeros((nt + 1, nt))                           # node slopes from u
+    k = np.arange(nt)
+    Gs[k, k] += 1.0 / h[k]
+    Gs[k + 1, k] -= 1.0 / h[k + 1]
+    return (Gs[1:] - Gs[:-1]) / ell[:, None]
+
+
+def element_load(nodes: np.ndarray, m: float, force: float) -> np.ndarray:
+    """Element means of ``f = Γ exp(−x²/m²)/(√π m)``: ``Γ [erf(x_b/m) − erf(x_a/m)] / (2ℓ)``
+    (via ``erfc`` in the tails, where the difference of two ``erf ≈ ±1`` would cancel)."""
+    xa, xb = np.asarray(nodes[:-1], float) / m, np.asarray(nodes[1:], float) / m
+    mass = np.where(xa >= 0, erfc(xa) - erfc(xb),
+                    np.where(xb <= 0, erfc(-xb) - erfc(-xa), erf(xb) - erf(xa)))
+    return 0.5 * force * mass / (np.asarray(nodes[1:]) - np.asarray(nodes[:-1]))
+
+
+def boundary_operators(bd: Boundary):
+    """``(Dfull, S)`` at the collocation points: ``Dfull = c + double_layer`` and ``S =
+    single_layer`` (unit modulus), both (2N × 2N), interleaved components."""
+    pts = bd.mid
+    D = double_layer(pts, bd)
+    c = free_term(pts, bd, D)                      # (2N, 2) — ½δ at every midpoint
+    N = bd.n
+    for e in range(N):                             # c acts on the element's own u
+        D[2 * e:2 * e + 2, 2 * e:2 * e + 2] += c[2 * e:2 * e + 2]
+    S = single_layer(pts, bd)
+    return D, S, c
+
+
+def _rcond(lu_piv, anorm):
+    lu, _ = lu_piv
+    rc, info = sla.lapack.dgecon(lu, anorm, norm="1")
+    return float(rc)
+
+
+class LayerSystem:
+    """The reduced operators ``B``, ``C``, ``F`` of one marker layout (see module docstring)."""
+
+    def __init__(self, bd: Boundary, top_nodes: np.ndarray, gamma_s: float = 1.0,
+                 symmetry: bool = True, rcond_min: float = 1e-13, layout: str = ""):
+        self.bd, self.nodes, self.layout = bd, np.asarray(top_nodes, float), layout
+        self.rcond_min = rcond_min
+        it = bd.on("top")
+        ic = np.concatenate([bd.on("base"), bd.on("right"), bd.on("left")])
+        nt = len(it)
+        self.nt = nt
+        Dfull, S, self.c = boundary_operators(bd)
+        rows_t, rows_c = _interleave(it), _interleave(ic)
+        Du = Dfull[:, rows_t]                          # columns: top u (x, y interleaved)
+        Sc = S[:, rows_c]
+        Sy = S[:, 2 * it + 1]                          # columns: top t_y
+        Scc, Stc = Sc[rows_c], Sc[rows_t]
+        lu = sla.lu_factor(Scc, check_finite=False)
+        rc = _rcond(lu, np.abs(Scc).sum(axis=0).max())
+        if not rc > rcond_min:
+            raise np.linalg.LinAlgError(
+                f"singular clamped-side single layer (rcond = {rc:.2e}) for the marker layout "
+                f"{layout}")
+        self.symmetry = symmetry
+        if symmetry:
+            # keep the equations of the right half; full top u from the right half:
+            # u(right) = v, u_x(mirror) = −v_x, u_y(mirror) = v_y
+            half = nt // 2
+            j = np.arange(half)
+            right, mirror = half + j, half - 1 - j
+            keep, cols_m = _interleave(right), _interleave(mirror)
+            sign = np.tile([-1.0, 1.0], half)
+            self._right, self._mirror = right, mirror
+
+            def fold(A):
+                return A[:, keep] + A[:, cols_m] * sign[None, :]
+        else:
+            keep = np.arange(2 * nt)
+
+            def fold(A):
+                return A
+        self.R = keep
+        K = sla.lu_solve(lu, Stc[keep].T, trans=1).T   # K = S_tc S_cc⁻¹ (kept rows)
+        self.B = fold(Du[rows_t[keep]]) - K @ fold(Du[rows_c])
+        self.F = Sy[rows_t[keep]] - K @ Sy[rows_c]
+        C = np.zeros((len(keep), 2 * nt))
+        C[:, 1::2] = -gamma_s * (self.F @ surface_tension(self.nodes))   # acts on u_y only
+        self.C = fold(C)
+        self.K, self.Scc_lu = K, lu
+        self.n_unknowns = self.B.shape[0]
+
+    def factor(self, a: float, where: str = ""):
+        """LU of ``a B + C``; raises LinAlgError naming the layout when singular."""
+        M = a * self.B + self.C
+        lu = sla.lu_factor(M, check_finite=False)
+        rc = _rcond(lu, np.abs(M).sum(axis=0).max())
+        if not (rc > self.rcond_min) or not np.all(np.isfinite(lu[0].diagonal())):
+            raise np.linalg.LinAlgError(
+                f"singular BEM system (rcond = {rc:.2e}, modulus a = {a:g}{where}) for the marker "
+                f"layout {self.layout}")
+        return lu
+
+    def load(self, m: float, force: float) -> np.ndarray:
+        """``F f̄``: the load's right-hand side (reduced)."""
+        return self.F @ element_load(self.nodes, m, force)
+
+    def top_u(self, v: np.ndarray):
+        """``(u_x, u_y)`` at the top midpoints (ascending x) from the reduced unknowns."""
+        if not self.symmetry:
+            return v[0::2].copy(), v[1::2].copy()
+        ux, uy = np.empty(self.nt), np.empty(self.nt)
+        ux[self._right], uy[self._right] = v[0::2], v[1::2]
+        ux[self._mirror], uy[self._mirror] = -v[0::2], v[1::2]
+        return ux, uy
+
+
+def mixed_solve(bd: Boundary, dirichlet: np.ndarray, u_known: np.ndarray, t_known: np.ndarray,
+                mu: float = 1.0):
+    """Plain elastic mixed problem (for manufactured-solution tests): ``u`` given (N, 2) on the
+    elements flagged in ``dirichlet``, ``t`` given on the others; returns ``(u, t)`` complete.
+
+    Solves ``μ Dfull u − S t = 0`` at all midpoints for the unknown halves."""
+    Dfull, S, _ = boundary_operators(bd)
+    dmask = np.repeat(np.asarray(dirichlet, bool), 2)
+    u = np.asarray(u_known, float).ravel().copy()
+    t = np.asarray(t_known, float).ravel().copy()
+    A = np.where(dmask[None, :], -S, mu * Dfull)          # unknown t on Dirichlet, u elsewhere
+    rhs = -(np.where(dmask[None, :], mu * Dfull, -S) @ np.where(dmask, u, t))
+    z = np.linalg.solve(A, rhs)
+    t = np.where(dmask, z, t)
+    u = np.where(dmask, u, z)
+    return u.reshape(-1, 2), t.reshape(-1, 2)

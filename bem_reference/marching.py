@@ -2,23 +2,28 @@
 :mod:`bem_reference.system`).
 
 ``𝒢 w (t) = ∫_{−∞}^{t} G(t − s) dw/ds ds``, ``G(t) = G + G1 e^{−t/τ}``, i.e. ``𝒢 w = G w + q``
-with the Maxwell-arm part ``q``. With ``w`` linear in time over each step (FORMULATION §3;
-Simo & Hughes, *Computational Inelasticity*, 1998, §10.3)::
+with the Maxwell-arm part ``q``, marched by the project's shared recursion
+(:func:`ridge.zener.zener_step`; order 1 = FORMULATION §3, Simo & Hughes, *Computational
+Inelasticity*, 1998, §10.3: ``w`` linear per step; order 2 = quadratic through three levels)::
 
-    q_{n+1} = e^{−Δt/τ} q_n + G1 β (w_{n+1} − w_n),      β = (τ/Δt)(1 − e^{−Δt/τ})
+    q_{n+1} = e^{−Δt/τ} q_n + G1 [ b_new (w_{n+1} − w_n) + b_old (w_n − w_{n−1}) ]
 
-so each step solves ``[(G + G1 β) B + C] u_{n+1} = F f̄_{n+1} − e^{−Δt/τ} q_n + G1 β w_n``:
-the matrix depends on ``Δt`` only — one LU per block of equal steps. The jump at ``0⁺`` is
-``Δt → 0`` (``β = 1``, ``e^{−Δt/τ} = 0``): modulus ``G + G1``. Growth starts from rest
-(``w = q = 0``); decay from the relaxed state under the load (``w = B u_static``, ``q = 0``).
+so each step solves ``[(G + G1 b_new) B + C] u_{n+1} = F f̄_{n+1} − e^{−Δt/τ} q_n
+− G1 b_old (w_n − w_{n−1}) + G1 b_new w_n``. The matrix depends on ``b_new`` only (on ``Δt``
+and the step ratio): a new LU is made when it changes — once per block at order 1, twice
+(first step, then the rest) at order 2. The jump at ``0⁺`` is ``Δt → 0`` (``b_new = 1``,
+nothing decays): modulus ``G + G1``. The step after ``0⁺`` has no smooth predecessor and
+uses order 1. Growth starts from rest (``w = q = 0``); decay from the relaxed state under the
+load (``w = B u_static``, ``q = 0``).
 
 ``method = "history"`` (the paper's way, its eq. 10 in spirit) forms the same Maxwell-arm term
-as a sum over **all** past steps instead of the recursion::
+as a sum over **all** past steps instead of carrying ``q``::
 
-    e^{−Δt/τ} q_n = Σ_{k=0}^{n} G1 β_k e^{−(t_{n+1} − t_k)/τ} (w_k − w_{k−1})
+    e^{−Δt/τ} q_n + G1 b_old,n+1 Δw_n
+        = Σ_{k=0}^{n} G1 [ b_new,k e^{−(t_{n+1} − t_k)/τ} + b_old,k+1 e^{−(t_{n+1} − t_{k+1})/τ} ] Δw_k
 
-(``k = 0`` the jump at ``0⁺`` with ``β_0 = 1``), cost ``O(n)`` per step and ``O(n²)`` in total,
-memory ``O(n)``; it gives the recursion's answers to round-off.
+(``k = 0`` the jump at ``0⁺``), cost ``O(n)`` per step and ``O(n²)`` in total, memory ``O(n)``;
+it gives the recursion's answers to round-off.
 """
 
 from __future__ import annotations
@@ -33,22 +38,16 @@ import scipy.linalg as sla
 from ridge.loads import line_force
 from ridge.parameters import Case, Parameters
 from ridge.timegrid import TimeGrid
+from ridge.zener import zener_step
 
 from .system import LayerSystem
 
-__all__ = ["beta", "march"]
-
-
-def beta(dt: float, tau: float) -> tuple[float, float]:
-    """``(β, e^{−Δt/τ})`` of the exact-for-linear-strain recursion; ``dt = 0``: ``(1, 0)``."""
-    if dt == 0.0:
-        return 1.0, 0.0
-    x = dt / tau
-    return -math.expm1(-x) / x, math.exp(-x)
+__all__ = ["march"]
 
 
 def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | None,
-          method: str = "recursion", stats: dict | None = None) -> Iterator[tuple[float, np.ndarray]]:
+          method: str = "recursion", stats: dict | None = None,
+          order: int = 2) -> Iterator[tuple[float, np.ndarray]]:
     """Yield ``(t, v)`` — the reduced top unknowns — for ``static`` ``(inf, v)``, otherwise
     ``(0.0, v(0⁺))`` and one per step of ``grid``. ``stats`` collects factorisation counts/times."""
     stats = {} if stats is None else stats
@@ -98,36 +97,39 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
 
     n_max = grid.n_steps + 1
     if method == "history":
-        dW = np.empty((n_max, len(w)))
-        dW[0] = dw0
-        tk = np.empty(n_max)
-        ck = np.empty(n_max)
-        tk[0], ck[0] = 0.0, G1
-    block, lu, b, e = -1, None, 1.0, 0.0
+        dW = np.empty((n_max, len(w)))    # Δw_k
+        tk = np.empty(n_max + 1)          # t_k
+        bn = np.empty(n_max + 1)          # b_new of step k
+        bo = np.zeros(n_max + 1)          # b_old of step k
+        dW[0], tk[0], bn[0] = dw0, 0.0, 1.0
+    dw = dw0
+    lu, b_lu = None, None
+    dt_prev = None  # the step after 0+ has no smooth predecessor: order 1
     loads: dict[float, np.ndarray] = {}
     for step in grid.steps():
-        if step.block != block:
-            block = step.block
-            b, e = beta(step.dt, tau)
-            lu = factor(G + G1 * b, f" (block {block}, dt = {step.dt:g})")
+        z = zener_step(step.dt, tau, dt_prev, order)
+        if z.b_new != b_lu:
+            lu, b_lu = factor(G + G1 * z.b_new, f" (step {step.index}, dt = {step.dt:g})"), z.b_new
         force = line_force(case, params.gamma, step.t)
         if force not in loads:
             loads[force] = system.load(m, force)
-        f = loads[force]
         if method == "history":
             t0 = time.perf_counter()
             n = step.index
-            weights = ck[:n] * np.exp(-(step.t - tk[:n]) / tau)
-            eq = weights @ dW[:n]
+            tk[n], bn[n], bo[n] = step.t, z.b_new, z.b_old
+            weights = G1 * (bn[:n] * np.exp(-(step.t - tk[:n]) / tau)
+                            + bo[1:n + 1] * np.exp(-(step.t - tk[1:n + 1]) / tau))
+            known = weights @ dW[:n]
             stats["t_history"] += time.perf_counter() - t0
         else:
-            eq = e * q
-        v = solve(lu, f - eq + G1 * b * w)
+            known = z.decay * q + (G1 * z.b_old) * dw
+        v = solve(lu, loads[force] - known + (G1 * z.b_new) * w)
         w_new = B @ v
+        dw = w_new - w
         if method == "history":
-            dW[step.index] = w_new - w
-            tk[step.index], ck[step.index] = step.t, G1 * b
+            dW[step.index] = dw
         else:
-            q = eq + G1 * b * (w_new - w)
+            q = known + (G1 * z.b_new) * dw
         w = w_new
+        dt_prev = step.dt
         yield step.t, v

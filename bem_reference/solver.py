@@ -87,6 +87,7 @@ class BemSolver:
             "unknowns": int(self.system.n_unknowns),
             "symmetry": opts.symmetry,
             "method": opts.method,
+            "zener_order": config.time.order,
             "interpolation": "not-a-knot cubic spline through the top markers and corners",
             "t_assembly_s": time.perf_counter() - t0,
             "warnings": warnings,
@@ -95,7 +96,8 @@ class BemSolver:
     def run(self) -> Iterator[tuple[float, Profile]]:
         cfg, stats = self.config, {}
         t_start = time.perf_counter()
-        gen = march(self.system, cfg.params, cfg.case, self.grid, self.opts.method, stats)
+        gen = march(self.system, cfg.params, cfg.case, self.grid, self.opts.method, stats,
+                    order=cfg.time.order)
         times = [math.inf] if self.grid is None else self.grid.times
         index = 0
         while True:

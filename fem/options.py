@@ -17,4 +17,7 @@ class FemOptions:
                                    range=Range(2, 30))
     mumps_ordering: str = setting("auto", "MUMPS ordering ICNTL(7)",
                                   choices=("auto", "amd", "amf", "scotch", "pord", "metis", "qamd"))
+    slope: str = setting("quartic", "top derivatives: 'element' (of the P2 edge) or 'quartic' "
+                         "(recovered from the 5 nearest top nodes, see fem.sampling)",
+                         choices=("quartic", "element"))
     check_finite: bool = setting(True, "stop with SolverError when a step gives NaN/inf")

@@ -1,20 +1,30 @@
-"""Top-surface sampling: a sparse operator from the P2 displacement DOFs to the profile.
+"""Top-surface sampling: the P2 nodal values on ``y = 0``, gathered, then one fixed operator.
 
-On a top facet ``[x_a, x_b]`` (``y = 0``) the Taylor–Hood displacement restricted to the edge is
-the 1D quadratic through its three edge nodes (two vertices, the midpoint), so with the 1D
-Lagrange basis ``ℓ_i`` of those nodes::
+The Taylor–Hood displacement restricted to a top edge ``[x_a, x_b]`` is the 1D quadratic
+through its three edge nodes (two vertices and the midpoint), so the whole top trace is known
+from the ``2 N_e + 1`` top nodes. Every step:
 
-    u_x(x) = Σ ℓ_i(x) u_x,i    u_y(x) = Σ ℓ_i(x) u_y,i
-    ∂x u_y(x) = Σ ℓ_i'(x) u_y,i    ∂x u_x(x) = Σ ℓ_i'(x) u_x,i
+1. each rank takes the ``u_x, u_y`` values of the top nodes of its *owned* cells' top facets;
+2. ``Allgatherv`` assembles the complete top trace, ordered by ``x``, on every rank;
+3. every rank applies the same precomputed matrix to it.
 
-exactly (the tangential derivative on the flat top is ``∂x``). The rows are built once; each
-step is one sparse matvec on the local (owned + ghost) array of the mixed solution.
+All ranks therefore compute the profile with the same operations in the same order as a
+serial run (only the solution itself carries the parallel solver's round-off).
 
-Parallel: only facets of locally *owned* cells contribute (a boundary facet has one cell, so
-every facet is counted by exactly one rank). A sample point on a mesh vertex lies on two facets;
-both contribute with weight 1/2 (the derivative is the mean of the one-sided derivatives; the
-values agree), with the number of facets per point counted globally. The partial sums are
-added over ranks (``Allreduce``) so every rank holds the complete profile.
+Values ``u_x, u_y`` at a sample point: the P2 trace (the quadratic of the edge holding it).
+
+Derivatives ``∂x u_y`` (the slope) and ``∂x u_x``, two choices (``[fem] slope``):
+
+- ``"element"``: the derivative of the edge's quadratic — piecewise linear, discontinuous at
+  vertices (averaged there); its error is ``O(h²)`` and depends on where in the edge the point
+  falls.
+- ``"quartic"`` (default): the derivative of the quartic through the five top nodes of the two
+  edges nearest to the point (its own edge and the neighbour on its side; Zienkiewicz–Zhu style
+  patch recovery along the boundary). The nodal values of the FE solution are far more accurate
+  than its pointwise derivative, so this removes the local ``O(h²)`` interpolation error and
+  leaves the (smooth) nodal error. Measured on the ``0⁺`` state of the paper's case (modulus
+  ``G + G1``, where the tip structure sits at ``γs/(G+G1) = 1e−2``): slope error at
+  ``x = 1e−2`` is reduced from ``4e−4``–``8e−4`` to the level of the nodal error.
 """
 
 from __future__ import annotations
@@ -28,28 +38,28 @@ __all__ = ["TopSampler"]
 FIELDS = ("ux", "uy", "slope", "dux")
 
 
-def _lagrange_1d(nodes: np.ndarray, x: np.ndarray):
-    """Values and derivatives of the quadratic Lagrange basis on ``nodes`` (3,) at ``x``."""
-    val = np.ones((len(x), 3))
-    der = np.zeros((len(x), 3))
-    for i in range(3):
-        others = [j for j in range(3) if j != i]
-        denom = np.prod([nodes[i] - nodes[j] for j in others])
-        a, b = (x - nodes[others[0]]), (x - nodes[others[1]])
-        val[:, i] = a * b / denom
-        der[:, i] = (a + b) / denom
+def _lagrange(nodes: np.ndarray, x: float):
+    """Values and derivatives of the Lagrange basis on ``nodes`` at ``x``."""
+    n = len(nodes)
+    val = np.ones(n)
+    der = np.zeros(n)
+    for i in range(n):
+        others = np.delete(nodes, i)
+        denom = np.prod(nodes[i] - others)
+        terms = x - others
+        val[i] = np.prod(terms) / denom
+        der[i] = sum(np.prod(np.delete(terms, j)) for j in range(n - 1)) / denom
     return val, der
 
 
 class TopSampler:
     """``sample(array) -> dict(ux, uy, slope, dux)`` at ``x`` on ``y = 0``, complete on all ranks."""
 
-    def __init__(self, W, facet_tags, top_tag: int, x: np.ndarray):
+    def __init__(self, W, facet_tags, top_tag: int, x: np.ndarray, slope: str = "quartic"):
         mesh = W.mesh
         comm = mesh.comm
         self.comm = comm
         self.x = np.asarray(x, dtype=float)
-        n = len(self.x)
         tdim = mesh.topology.dim
         mesh.topology.create_connectivity(tdim - 1, tdim)
         f2c = mesh.topology.connectivity(tdim - 1, tdim)
@@ -59,59 +69,113 @@ class TopSampler:
         V_to_W = np.asarray(V_to_W)
         node_xy = V.tabulate_dof_coordinates()[:, :2]
         bs = V.dofmap.index_map_bs
-        span = float(np.ptp(mesh.geometry.x[:, 0])) if len(mesh.geometry.x) else 1.0
-        span = comm.allreduce(span, op=MPI.MAX)
+        span = comm.allreduce(float(np.ptp(mesh.geometry.x[:, 0])) if len(mesh.geometry.x)
+                              else 0.0, op=MPI.MAX)
         ytol = 1e-12 * span
 
-        rows, cols, vals = [], [], []
-        count = np.zeros(n)
+        # local top nodes of owned cells: x, global W index of u_x, u_y, local W index
+        local_x, local_dofs = [], []
         facets = facet_tags.indices[facet_tags.values == top_tag]
-        xs_sorted = np.argsort(self.x)
-        xsort = self.x[xs_sorted]
+        imap = W.dofmap.index_map
         for f in facets:
             cell = f2c.links(f)[0]
             if cell >= n_owned_cells:
                 continue
-            cnodes = V.dofmap.cell_dofs(cell)
-            on_top = [c for c in cnodes if abs(node_xy[c, 1]) <= ytol]
+            cnodes = np.asarray(V.dofmap.cell_dofs(cell))
+            on_top = cnodes[np.abs(node_xy[cnodes, 1]) <= ytol]
             if len(on_top) != 3:
-                raise RuntimeError(f"top facet {f}: found {len(on_top)} P2 nodes on y = 0, expected 3")
-            on_top = np.array(on_top)[np.argsort(node_xy[on_top, 0])]
-            xn = node_xy[on_top, 0]
-            tol = 1e-14 * span
-            lo = np.searchsorted(xsort, xn[0] - tol, side="left")
-            hi = np.searchsorted(xsort, xn[2] + tol, side="right")
-            if hi <= lo:
-                continue
-            idx = xs_sorted[lo:hi]
-            val, der = _lagrange_1d(xn, self.x[idx])
-            count[idx] += 1
-            wx = V_to_W[on_top * bs + 0]
-            wy = V_to_W[on_top * bs + 1]
-            for k, p in enumerate(idx):
-                for i in range(3):
-                    rows += [0 * n + p, 1 * n + p, 2 * n + p, 3 * n + p]
-                    cols += [wx[i], wy[i], wy[i], wx[i]]
-                    vals += [val[k, i], val[k, i], der[k, i], der[k, i]]
-        total = np.zeros(n)
-        comm.Allreduce(count, total, op=MPI.SUM)
-        missing = np.nonzero(total == 0)[0]
-        if len(missing):
-            raise RuntimeError(f"{len(missing)} sample points lie on no top facet "
-                               f"(first x = {self.x[missing[0]]:g}); are they inside (-L/2, L/2)?")
-        rows = np.asarray(rows, dtype=np.int64)
-        vals = np.asarray(vals) / total[rows % n]
-        n_local = W.dofmap.index_map.size_local + W.dofmap.index_map.num_ghosts
-        n_local *= W.dofmap.index_map_bs
-        self.operator = sp.csr_matrix((vals, (rows, np.asarray(cols, dtype=np.int64))),
-                                      shape=(4 * n, n_local))
-        self._buffer = np.empty(4 * n)
+                raise RuntimeError(f"top facet {f}: {len(on_top)} P2 nodes on y = 0, expected 3")
+            for c in on_top:
+                local_x.append(node_xy[c, 0])
+                local_dofs.append((V_to_W[c * bs], V_to_W[c * bs + 1]))
+        local_x = np.asarray(local_x, dtype=float)
+        local_dofs = np.asarray(local_dofs, dtype=np.int32).reshape(-1, 2)
+        global_ids = imap.local_to_global(local_dofs[:, 0].copy()) if len(local_dofs) else \
+            np.zeros(0, dtype=np.int64)
+        # the complete top trace, the same on every rank
+        all_x = np.concatenate(comm.allgather(local_x))
+        all_id = np.concatenate(comm.allgather(np.asarray(global_ids, dtype=np.int64)))
+        self._counts = np.array(comm.allgather(len(local_x)))
+        uniq_id, first = np.unique(all_id, return_index=True)
+        xs = all_x[first]
+        order = np.argsort(xs, kind="stable")
+        self.node_x = xs[order]
+        # position in the sorted trace of each gathered entry
+        rank_of_id = np.empty(len(uniq_id), dtype=np.int64)
+        rank_of_id[order] = np.arange(len(order))
+        self._slot = rank_of_id[np.searchsorted(uniq_id, all_id)]
+        self._local_dofs = local_dofs
+        n_nodes = len(self.node_x)
+        if n_nodes % 2 != 1 or n_nodes < 5:
+            raise RuntimeError(f"top trace has {n_nodes} P2 nodes; expected an odd number >= 5")
+        if np.any(np.diff(self.node_x) <= 0):
+            raise RuntimeError("top trace nodes are not distinct")
+        self.operator = self._build(self.node_x, self.x, slope)
+
+    @staticmethod
+    def _build(xn: np.ndarray, x: np.ndarray, slope: str):
+        """Rows (field-major: ux, uy, slope, dux) acting on ``[u_x nodes; u_y nodes]``."""
+        n_el = (len(xn) - 1) // 2
+        verts = xn[0::2]
+        n, N = len(x), len(xn)
+        tol = 1e-14 * (verts[-1] - verts[0])
+        if x.min() < verts[0] - tol or x.max() > verts[-1] + tol:
+            raise RuntimeError("sample points outside the top surface")
+        rows, cols, vals = [], [], []
+
+        def put(field, p, nodes_idx, weights, comp):
+            for j, wgt in zip(nodes_idx, weights):
+                rows.append(field * n + p)
+                cols.append(comp * N + j)
+                vals.append(wgt)
+
+        for p, xp in enumerate(x):
+            e = int(np.clip(np.searchsorted(verts, xp, side="right") - 1, 0, n_el - 1))
+            on_vertex = abs(xp - verts[e]) <= tol and e > 0
+            idx = np.arange(2 * e, 2 * e + 3)
+            val, der = _lagrange(xn[idx], xp)
+            for comp, field in ((0, 0), (1, 1)):
+                put(field, p, idx, val, comp)
+            if slope == "element":
+                if on_vertex:  # mean of the one-sided derivatives
+                    idx_l = np.arange(2 * e - 2, 2 * e + 1)
+                    _, der_l = _lagrange(xn[idx_l], xp)
+                    for comp, field in ((1, 2), (0, 3)):
+                        put(field, p, idx, 0.5 * der, comp)
+                        put(field, p, idx_l, 0.5 * der_l, comp)
+                else:
+                    for comp, field in ((1, 2), (0, 3)):
+                        put(field, p, idx, der, comp)
+            else:  # quartic through the 5 nodes of this edge and its nearer neighbour
+                mid = xn[2 * e + 1]
+                if (xp < mid and e > 0) or e == n_el - 1:
+                    idx5 = np.arange(2 * e - 2, 2 * e + 3)
+                else:
+                    idx5 = np.arange(2 * e, 2 * e + 5)
+                if on_vertex:  # symmetric patch: the two edges sharing the vertex
+                    idx5 = np.arange(2 * e - 2, 2 * e + 3)
+                _, der5 = _lagrange(xn[idx5], xp)
+                for comp, field in ((1, 2), (0, 3)):
+                    put(field, p, idx5, der5, comp)
+        return sp.csr_matrix((vals, (rows, cols)), shape=(4 * n, 2 * N))
+
+    def trace(self, array: np.ndarray) -> np.ndarray:
+        """``[u_x; u_y]`` at the sorted top nodes, complete on every rank."""
+        local = array[self._local_dofs].ravel()  # (ux, uy) pairs
+        if self.comm.size > 1:
+            gathered = np.empty(2 * int(self._counts.sum()))
+            self.comm.Allgatherv(local, (gathered, 2 * self._counts))
+        else:
+            gathered = local
+        N = len(self.node_x)
+        out = np.empty(2 * N)
+        pairs = gathered.reshape(-1, 2)
+        out[self._slot] = pairs[:, 0]
+        out[N + self._slot] = pairs[:, 1]
+        return out
 
     def sample(self, array: np.ndarray) -> dict[str, np.ndarray]:
         """Profile fields from the local array (owned + ghosts, ghosts up to date)."""
-        local = self.operator @ array
-        if self.comm.size > 1:
-            self.comm.Allreduce(local, self._buffer, op=MPI.SUM)
-            local = self._buffer.copy()
+        vec = self.operator @ self.trace(array)
         n = len(self.x)
-        return {name: local[i * n:(i + 1) * n] for i, name in enumerate(FIELDS)}
+        return {name: vec[i * n:(i + 1) * n] for i, name in enumerate(FIELDS)}

@@ -174,7 +174,7 @@ class FemSolver:
         T["assembly"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        self.sampler = TopSampler(W, facet_tags, groups["top"], self.x)
+        self.sampler = TopSampler(W, facet_tags, groups["top"], self.x, self.options.slope)
         T["sampler"] = time.perf_counter() - t0
 
         ksp = PETSc.KSP().create(self.comm)

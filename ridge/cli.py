@@ -1,0 +1,99 @@
+"""The ``ridge`` command.
+
+    ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet]
+
+Exit codes: 0 done; 1 a solver failed (what it computed is kept, the message names the step);
+2 bad input (one line naming the key, the value and the allowed range; nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+
+from . import mpi
+from .config import load_config
+from .schema import ConfigError
+from .solvers import SolverError
+
+__all__ = ["main"]
+
+
+def _say(msg: str, *, err: bool = False) -> None:
+    if mpi.is_root():
+        print(msg, file=sys.stderr if err else sys.stdout, flush=True)
+
+
+def _num(v) -> str:
+    return "nan" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, ".6g")
+
+
+def _report(summary: dict, out: Path) -> None:
+    final = summary.get("final", {})
+    parts = [f"{summary['solver']} {summary['case']}: {summary['steps']} times",
+             f"wall {summary['wall_seconds']:.2f} s"]
+    _say(f"ridge: wrote {out}/ (history.csv, profiles.csv, summary.json) — " + ", ".join(parts))
+    keys = [k for k in final if k != "t"]
+    t = final.get("t")
+    _say(f"  at t = {_num(t)}: " + ", ".join(f"{k} = {_num(final[k])}" for k in keys))
+    if "late_time_rate" in summary:
+        a, b = summary["late_time_window"]
+        _say(f"  late-time decay rate of the rescaled height on [{a:g}, {b:g}]: "
+             f"{_num(summary['late_time_rate'])}")
+    for w in summary.get("warnings", []):
+        _say(f"  warning: {w}")
+
+
+def cmd_run(args) -> int:
+    from .driver import run
+
+    config = load_config(args.config, args.set or [])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        summaries = run(config, Path(args.out), force=args.force, progress=not args.quiet)
+    if not args.quiet:
+        if config.sweep:
+            _say(f"ridge: wrote {len(summaries)} runs under {args.out}/ and {args.out}/sweep.csv")
+        else:
+            _report(summaries[0], Path(args.out))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ridge", description=(
+        "Growth and decay of a visco-elastocapillary wetting ridge: FEM, BEM and exact solvers."))
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="run one case with one solver")
+    p.add_argument("config", help="TOML config file (see README)")
+    p.add_argument("--out", required=True, help="output folder (must be new or empty)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override a config value, e.g. --set material.G=0.5 --set solver=fem")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(func=cmd_run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        _say(f"ridge: error: {exc}", err=True)
+        mpi.abort_all(2)
+        return 2
+    except SolverError as exc:
+        _say(f"ridge: solver failed: {exc} (history up to the last good step kept)", err=True)
+        mpi.abort_all(1)
+        return 1
+    except KeyboardInterrupt:
+        _say("ridge: interrupted (partial history kept as history.csv.part)", err=True)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,192 @@
+"""``ridge run``: drive one solver through one case and write its outputs.
+
+The driver owns everything that is the same for every solver: the sample points, the time grid,
+the observables, the output files, the progress bar and the failure policy. A solver only turns
+a :class:`~ridge.config.RunConfig` into a sequence of surface profiles (:mod:`ridge.solvers`).
+
+Nothing is written before the config, the grids and the solver have been set up without error,
+so bad input leaves no output folder behind.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import mpi
+from .config import RunConfig
+from .observables import (OBSERVABLES, observe, late_time_rate, probe_column, rescaled_height,
+                          surface_grid)
+from .output import CsvStream, software_versions, write_json
+from .parameters import Case
+from .progress import Progress
+from .schema import ConfigError
+from .solvers import SolverError, create_solver
+from .timegrid import TimeGrid
+
+__all__ = ["run", "run_single", "sample_points", "time_grid", "history_columns", "prepare_out_dir"]
+
+
+def sample_points(config: RunConfig) -> np.ndarray:
+    p, o = config.params, config.output
+    return surface_grid(p.L, p.m, o.probes, o.points_per_decade, config.x_lo)
+
+
+def time_grid(config: RunConfig) -> TimeGrid | None:
+    if config.case is Case.STATIC:
+        return None
+    return TimeGrid.build(config.time, config.output.snapshots)
+
+
+def history_columns(config: RunConfig) -> list[str]:
+    return ["t", *OBSERVABLES, *(probe_column(x) for x in config.output.probes)]
+
+
+def prepare_out_dir(out: Path, force: bool) -> None:
+    """Refuse a non-empty folder unless ``force``; check it can be written. Creates nothing."""
+    out = Path(out)
+    if out.exists():
+        if not out.is_dir():
+            raise ConfigError(f"--out {out}: exists and is not a folder")
+        if any(out.iterdir()) and not force:
+            raise ConfigError(f"--out {out}: folder exists and is not empty; pass --force to "
+                              "overwrite it")
+        probe = out
+    else:
+        probe = next((a for a in out.absolute().parents if a.exists()), Path("/"))
+    if not (probe.is_dir() and _writable(probe)):
+        raise ConfigError(f"--out {out}: {probe} is not writable")
+
+
+def _writable(path: Path) -> bool:
+    import os
+    return os.access(path, os.W_OK | os.X_OK)
+
+
+def _make_dir(out: Path) -> None:
+    if mpi.is_root():
+        out.mkdir(parents=True, exist_ok=True)
+    if mpi.size() > 1:
+        mpi.comm().barrier()
+
+
+def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True) -> list[dict]:
+    """Run ``config`` (each point of its ``[sweep]``) into ``out``; return the summaries."""
+    out = Path(out)
+    prepare_out_dir(out, force)
+    if not config.sweep:
+        return [run_single(config, out, force=True, progress=progress)]
+    keys = list(config.sweep)
+    combos = list(itertools.product(*(config.sweep[k] for k in keys)))
+    # validate every point before anything is written
+    configs = [config.replace(sweep={}).with_params(**dict(zip(keys, values))) for values in combos]
+    summaries = []
+    for cfg, values in zip(configs, combos):
+        name = ",".join(f"{k}={format(v, 'g')}" for k, v in zip(keys, values))
+        summaries.append(run_single(cfg, out / name, force=True, progress=progress))
+    _write_sweep_table(out, keys, combos, summaries)
+    return summaries
+
+
+def _write_sweep_table(out: Path, keys, combos, summaries) -> None:
+    finals = [s.get("final", {}) for s in summaries]
+    names = [k for k in finals[0] if k != "t"] if finals else []
+    table = CsvStream(out / "sweep.csv", [*keys, *names, "status"])
+    for values, s, final in zip(combos, summaries, finals):
+        table.write({**dict(zip(keys, values)), **{n: final.get(n, math.nan) for n in names},
+                     "status": s["status"]})
+    table.close()
+
+
+def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool = True) -> dict:
+    """One case, one solver: write ``history.csv``, ``profiles.csv``, ``summary.json`` to ``out``."""
+    out = Path(out)
+    prepare_out_dir(out, force)
+    wall0 = time.perf_counter()
+    x = sample_points(config)
+    grid = time_grid(config)
+    warnings = list(config.params.physics_warnings())
+    fields_dir = out / "fields" if config.output.fields else None
+    solver = create_solver(config, x, grid, fields_dir)  # may reject its own settings
+
+    _make_dir(out)
+    probes = config.output.probes
+    snaps = sorted(config.output.snapshots) if grid is not None else [math.inf]
+    columns = history_columns(config)
+    history = CsvStream(out / "history.csv", columns)
+    profiles = CsvStream(out / "profiles.csv", ["t", "x", "ux", "uy", "slope"])
+    bar = Progress(grid.t_end if grid else math.inf, f"{config.solver} {config.case}", progress)
+    rows, last, error = [], None, None
+    step = -1
+    try:
+        for step, (t, profile) in enumerate(solver.run()):
+            if not profile.finite():
+                raise SolverError("non-finite displacement", step=step, t=t)
+            obs = observe(profile, probes)
+            row = {"t": t, **obs}
+            history.write(row)
+            rows.append(row)
+            if any(t == s or abs(t - s) <= 1e-12 * max(1.0, abs(s)) for s in snaps):
+                profiles.write_many({"t": t, "x": xi, "ux": a, "uy": b, "slope": c}
+                                    for xi, a, b, c in zip(profile.x, profile.ux, profile.uy,
+                                                           profile.slope))
+            last = profile
+            bar.update(t)
+    except SolverError as exc:
+        error = exc
+    finally:
+        bar.close()
+        history.close()
+        profiles.close()
+
+    summary = {
+        "status": "ok" if error is None else "failed",
+        "case": config.case.value,
+        "solver": config.solver,
+        "parameters": {k: getattr(config.params, k) for k in ("G", "G1", "gamma", "m", "L")},
+        "config": config.as_dict(),
+        "source": config.source,
+        "versions": software_versions(),
+        "mpi_ranks": mpi.size(),
+        "samples": len(x),
+        "steps": len(rows),
+        "blocks": len(grid.blocks) if grid else 0,
+    }
+    if error is not None:
+        good = rows[-1]["t"] if rows else None
+        summary["error"] = str(error)
+        summary["last_good_t"] = good
+    if last is not None:
+        final = dict(rows[-1])
+        final.update(observe(last, (), config.output.xgamma_rtol, config.params.neumann_slope))
+        summary["final"] = {k: final[k] for k in columns + ["theta_s", "x_gamma"]}
+    if error is None and grid is not None and rows:
+        summary.update(_rescaled(config, rows, x))
+    summary["solver_info"] = getattr(solver, "info", {})
+    summary["warnings"] = warnings + list(summary["solver_info"].get("warnings", []))
+    summary["wall_seconds"] = time.perf_counter() - wall0
+    write_json(out / "summary.json", summary)
+    if error is not None:
+        raise error
+    return summary
+
+
+def _rescaled(config: RunConfig, rows: list[dict], x: np.ndarray) -> dict:
+    """Late-time rate of ``ũ = (h − h∞)/(h(0⁺) − h∞)``: ``h∞`` from a static solve of the same
+    solver for growth, ``0`` for decay (the load is gone)."""
+    t = np.array([r["t"] for r in rows])
+    h = np.array([r["uy_max"] for r in rows])
+    if config.case is Case.GROWTH:
+        static = config.replace(case=Case.STATIC)
+        _, profile = next(iter(create_solver(static, x, None).run()))
+        h_inf = observe(profile)["uy_max"]
+    else:
+        h_inf = 0.0
+    u = rescaled_height(h, h[0], h_inf)
+    t_from = config.output.late_rate_from
+    return {"uy_max_relaxed": h_inf, "late_time_rate": late_time_rate(t, u, t_from),
+            "late_time_window": [t_from, float(t[-1])]}

@@ -1,0 +1,127 @@
+"""Run outputs, written once, by rank 0, atomically.
+
+- ``history.csv``: one row per time; streamed to ``history.csv.part`` and flushed each row, so a
+  killed run keeps every finished step; renamed to ``history.csv`` when the run ends (also when
+  it fails: the rows written are valid).
+- ``profiles.csv``: ``t, x, ux, uy, slope`` at the snapshot times, streamed the same way.
+- ``summary.json``: written whole to a temporary name and renamed.
+
+Floats are written with ``repr`` (shortest round-trip), so CSVs are bit-reproducible.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import math
+import os
+import platform
+import subprocess
+import tempfile
+from pathlib import Path
+
+from . import mpi
+
+__all__ = ["atomic_write_text", "write_json", "CsvStream", "software_versions", "git_commit",
+           "fmt"]
+
+
+def fmt(v) -> str:
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+    return str(v)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    if not mpi.is_root():
+        return
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give it the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if hasattr(obj, "item") and callable(obj.item):  # numpy scalars
+        return _jsonable(obj.item())
+    return obj
+
+
+def write_json(path: Path, obj) -> None:
+    atomic_write_text(path, json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n")
+
+
+class CsvStream:
+    """A CSV written row by row to ``<path>.part`` (flushed), renamed to ``path`` by :meth:`close`."""
+
+    def __init__(self, path: Path, columns: list[str]):
+        self.path, self.columns = Path(path), list(columns)
+        self.part = self.path.with_name(self.path.name + ".part")
+        self._fh = None
+        if mpi.is_root():
+            self._fh = open(self.part, "w")
+            self._fh.write(",".join(self.columns) + "\n")
+            self._fh.flush()
+
+    def write(self, row: dict) -> None:
+        if self._fh is not None:
+            self._fh.write(",".join(fmt(row[c]) for c in self.columns) + "\n")
+            self._fh.flush()
+
+    def write_many(self, rows) -> None:
+        if self._fh is not None:
+            for row in rows:
+                self._fh.write(",".join(fmt(row[c]) for c in self.columns) + "\n")
+            self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+            os.replace(self.part, self.path)
+
+
+VERSIONED = ("numpy", "scipy", "fenics-dolfinx", "fenics-ufl", "petsc4py", "mpi4py", "gmsh",
+             "meshio", "matplotlib", "pyvista")
+
+
+def software_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in VERSIONED:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    out["ridge"] = git_commit()
+    return out
+
+
+def git_commit() -> str:
+    """The project's commit, with ``+dirty`` when the work tree has uncommitted changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return head + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"

@@ -1,0 +1,32 @@
+"""Progress in simulated time: a tqdm bar on rank 0 when stderr is a terminal, silent otherwise."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from . import mpi
+
+__all__ = ["Progress"]
+
+
+class Progress:
+    def __init__(self, t_end: float, desc: str, enabled: bool = True):
+        self.t_end, self._bar, self._t = t_end, None, 0.0
+        if enabled and mpi.is_root() and sys.stderr.isatty() and math.isfinite(t_end):
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover
+                return
+            self._bar = tqdm(total=t_end, desc=desc, unit="t", leave=False,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g}/{total:g} "
+                                        "[{elapsed}<{remaining}]")
+
+    def update(self, t: float) -> None:
+        if self._bar is not None and math.isfinite(t):
+            self._bar.update(max(0.0, t - self._t))
+            self._t = t
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -1,0 +1,134 @@
+"""`ridge run`: the output contract and the bad-input contract (exit 2, one line, nothing written)."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exact.solver import FourierLayer
+from ridge.cli import main
+from ridge.parameters import Parameters
+
+ROOT = Path(__file__).resolve().parent.parent
+GROWTH = ROOT / "configs" / "growth.toml"
+FAST = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.5, 1.0]", "--quiet"]
+
+
+def read_csv(path):
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    return rows
+
+
+def test_growth_run_writes_the_contracted_files(tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", str(GROWTH), "--out", str(out), *FAST]) == 0
+    hist = read_csv(out / "history.csv")
+    assert list(hist[0]) == ["t", "uy_max", "uy_min", "x_min", "ux_max", "x_max",
+                             "slope_at_0.01", "slope_at_1"]
+    t = np.array([float(r["t"]) for r in hist])
+    assert t[0] == 0.0 and t[-1] == 1.0 and 0.5 in t
+    # the t = 0 row is the 0⁺ state: the elastic ridge of modulus G + G1
+    hard = FourierLayer(Parameters(G=100.1)).fields("static", [math.inf], [0.0])["uy"][0, 0]
+    assert float(hist[0]["uy_max"]) == pytest.approx(hard, rel=1e-12)
+    prof = read_csv(out / "profiles.csv")
+    assert list(prof[0]) == ["t", "x", "ux", "uy", "slope"]
+    assert sorted({float(r["t"]) for r in prof}) == [0.0, 0.5, 1.0]
+    xs = np.array([float(r["x"]) for r in prof if float(r["t"]) == 1.0])
+    assert xs.min() == -25.0 and xs.max() == 25.0 and 0.0 in xs
+    assert np.min(np.abs(xs[xs != 0])) <= 1e-6  # dense near the contact line
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["steps"] == len(hist)
+    assert summary["parameters"] == {"G": 0.1, "G1": 100.0, "gamma": 0.2, "m": 1e-4, "L": 50.0}
+    assert {"numpy", "python", "ridge"} <= set(summary["versions"])
+    assert summary["final"]["uy_max"] == pytest.approx(float(hist[-1]["uy_max"]), rel=1e-15)
+    assert not list(out.glob("*.part"))
+
+
+def test_static_run_has_one_row_at_infinity(tmp_path):
+    out = tmp_path / "s"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet"]) == 0
+    hist = read_csv(out / "history.csv")
+    assert len(hist) == 1 and hist[0]["t"] == "inf"
+    soft = FourierLayer(Parameters()).fields("static", [math.inf], [0.0])["uy"][0, 0]
+    assert float(hist[0]["uy_max"]) == pytest.approx(soft, rel=1e-14)
+
+
+def test_overrides_reach_the_solver(tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static",
+                 "--set", "material.G=2.5", "--set", "output.probes=[0.03]", "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["parameters"]["G"] == 2.5 and "slope_at_0.03" in s["final"]
+
+
+def test_sweep_writes_one_run_per_value_and_a_table(tmp_path):
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text('case = "static"\n[sweep]\nG = [0.1, 10.0]\n')
+    assert main(["run", str(cfg), "--out", str(tmp_path / "sw"), "--quiet"]) == 0
+    table = read_csv(tmp_path / "sw" / "sweep.csv")
+    assert [float(r["G"]) for r in table] == [0.1, 10.0]
+    assert float(table[0]["uy_max"]) > float(table[1]["uy_max"]) > 0
+    assert (tmp_path / "sw" / "G=10" / "history.csv").exists()
+
+
+BAD = [
+    ("material.G=0", "[material] G"), ("material.G1=-1", "[material] G1"),
+    ("load.m=0", "[load] m"), ("load.m=60", "[load] m"), ("geometry.L=-5", "[geometry] L"),
+    ("time.t_end=0", "[time] t_end"), ("output.probes=[30.0]", "[output] probes"),
+    ("material.E=1", "[material] E"), ("material.G='soft'", "[material] G"),
+    ("material.G=nan", "[material] G"), ("material.G=inf", "[material] G"),
+    ("case=creep", "case"), ("solver=magic", "solver"), ("output.snapshots=[7.0]", "snapshots"),
+    ("bogus.key=1", "bogus"), ("time.steps_per_block=2.5", "[time] steps_per_block"),
+]
+
+
+@pytest.mark.parametrize("override, key", BAD)
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, override, key):
+    out = tmp_path / "never"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", override, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("ridge: error: ") and key in err
+    assert not out.exists()
+
+
+def test_malformed_toml_and_missing_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("case = growth\n[material\nG = 1")
+    assert main(["run", str(bad), "--out", str(tmp_path / "x")]) == 2
+    assert "malformed TOML" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) == 2
+    assert "no such config file" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_existing_output_folder_needs_force(tmp_path, capsys):
+    out = tmp_path / "full"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet",
+                 "--force"]) == 0
+
+
+@pytest.mark.parametrize("gamma, phrase", [(2.5, "no Neumann angle"), (0.8, "small-slope")])
+def test_doubtful_physics_warns_but_runs(tmp_path, gamma, phrase):
+    out = tmp_path / "w"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static",
+                 "--set", f"load.gamma={gamma}", "--quiet"]) == 0
+    warnings = json.loads((out / "summary.json").read_text())["warnings"]
+    assert any(phrase in w for w in warnings)
+
+
+def test_console_script_exit_code(tmp_path):
+    ridge = Path(sys.executable).parent / "ridge"
+    r = subprocess.run([str(ridge), "run", str(GROWTH), "--out", str(tmp_path / "z"),
+                        "--set", "material.G=-1"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "ridge: error: [material] G = -1: must be in (0, inf)"

@@ -1,0 +1,58 @@
+"""The time grid: 0⁺, blocks of constant step, snapshots hit exactly."""
+
+import numpy as np
+import pytest
+
+from ridge.schema import ConfigError
+from ridge.timegrid import TimeGrid, TimeSettings
+
+
+def test_blocks_cover_the_interval_with_growing_constant_steps():
+    s = TimeSettings(t_end=6.0, dt_first=1e-5, steps_per_block=8, block_growth=2.0, dt_max=0.1)
+    g = TimeGrid.build(s)
+    t = g.times
+    assert t[0] == 0.0 and t[-1] == 6.0
+    assert np.all(np.diff(t) > 0)
+    dts = [b.dt for b in g.blocks]
+    assert all(b.dt <= s.dt_max * (1 + 1e-12) for b in g.blocks)
+    assert np.all(np.diff(dts[:-1]) > 0)  # grows block to block (the last may be cut)
+    assert len(t) == 1 + g.n_steps
+    for blk in g.blocks:  # steps inside a block are equal
+        inside = t[(t >= blk.t0 - 1e-15) & (t <= blk.t1 + 1e-15)]
+        assert np.allclose(np.diff(inside), blk.dt, rtol=1e-9)
+
+
+def test_snapshots_are_hit_exactly():
+    snaps = (0.0, 0.0123, 0.5, 1.0, 2.718281828, 6.0)
+    g = TimeGrid.build(TimeSettings(), snaps)
+    for s in snaps:
+        assert s in g.times.tolist()
+
+
+def test_steps_report_block_starts():
+    g = TimeGrid.build(TimeSettings(t_end=1.0, steps_per_block=3, dt_first=0.01))
+    steps = list(g.steps())
+    assert [st.index for st in steps] == list(range(1, g.n_steps + 1))
+    assert sum(st.first_in_block for st in steps) == len(g.blocks)
+    assert steps[-1].t == 1.0
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(t_end=0.0), "t_end"), (dict(t_end=-1.0), "t_end"), (dict(dt_first=10.0), "dt_first"),
+    (dict(dt_max=1e-9), "dt_max"), (dict(steps_per_block=0), "steps_per_block"),
+    (dict(block_growth=0.5), "block_growth"), (dict(order=3), "order"),
+])
+def test_bad_settings_name_the_key(kw, key):
+    with pytest.raises(ConfigError, match=key):
+        TimeSettings(**kw) if key not in ("t_end", "steps_per_block", "block_growth", "order") \
+            else _parse(kw)
+
+
+def _parse(kw):
+    from ridge.schema import parse_section
+    return parse_section(TimeSettings, "time", kw)
+
+
+def test_snapshot_past_the_end_is_refused():
+    with pytest.raises(ConfigError, match="snapshots"):
+        TimeGrid.build(TimeSettings(t_end=1.0), (2.0,))

@@ -15,6 +15,9 @@ class FemOptions:
 
     load_quadrature: int = setting(12, "quadrature degree of the Gaussian load on ds(top)",
                                    range=Range(2, 30))
+    factorisation: str = setting("cholesky", "MUMPS factorisation: 'cholesky' (LDLᵀ of the symmetric "
+                                 "indefinite saddle-point matrix, half the work) or 'lu'",
+                                 choices=("cholesky", "lu"))
     mumps_ordering: str = setting("auto", "MUMPS ordering ICNTL(7)",
                                   choices=("auto", "amd", "amf", "scotch", "pord", "metis", "qamd"))
     slope: str = setting("quartic", "top derivatives: 'element' (of the P2 edge) or 'quartic' "

@@ -38,17 +38,25 @@ __all__ = ["TopSampler"]
 FIELDS = ("ux", "uy", "slope", "dux")
 
 
-def _lagrange(nodes: np.ndarray, x: float):
-    """Values and derivatives of the Lagrange basis on ``nodes`` at ``x``."""
-    n = len(nodes)
-    val = np.ones(n)
-    der = np.zeros(n)
+def _lagrange(nodes: np.ndarray, x: np.ndarray):
+    """Values and derivatives of the Lagrange basis on ``nodes`` (P, n) at ``x`` (P,)."""
+    P, n = nodes.shape
+    val = np.ones((P, n))
+    der = np.zeros((P, n))
     for i in range(n):
-        others = np.delete(nodes, i)
-        denom = np.prod(nodes[i] - others)
-        terms = x - others
-        val[i] = np.prod(terms) / denom
-        der[i] = sum(np.prod(np.delete(terms, j)) for j in range(n - 1)) / denom
+        others = [j for j in range(n) if j != i]
+        denom = np.ones(P)
+        for j in others:
+            denom *= nodes[:, i] - nodes[:, j]
+        for j in others:
+            val[:, i] *= x - nodes[:, j]
+            term = np.ones(P)
+            for k in others:
+                if k != j:
+                    term *= x - nodes[:, k]
+            der[:, i] += term
+        val[:, i] /= denom
+        der[:, i] /= denom
     return val, der
 
 
@@ -121,42 +129,35 @@ class TopSampler:
         tol = 1e-14 * (verts[-1] - verts[0])
         if x.min() < verts[0] - tol or x.max() > verts[-1] + tol:
             raise RuntimeError("sample points outside the top surface")
-        rows, cols, vals = [], [], []
+        e = np.clip(np.searchsorted(verts, x, side="right") - 1, 0, n_el - 1)
+        on_vertex = (np.abs(x - verts[e]) <= tol) & (e > 0)
+        pts = np.arange(n)
+        blocks = []  # (field, comp, point rows, node index (P, k), weights (P, k))
 
-        def put(field, p, nodes_idx, weights, comp):
-            for j, wgt in zip(nodes_idx, weights):
-                rows.append(field * n + p)
-                cols.append(comp * N + j)
-                vals.append(wgt)
-
-        for p, xp in enumerate(x):
-            e = int(np.clip(np.searchsorted(verts, xp, side="right") - 1, 0, n_el - 1))
-            on_vertex = abs(xp - verts[e]) <= tol and e > 0
-            idx = np.arange(2 * e, 2 * e + 3)
-            val, der = _lagrange(xn[idx], xp)
-            for comp, field in ((0, 0), (1, 1)):
-                put(field, p, idx, val, comp)
-            if slope == "element":
-                if on_vertex:  # mean of the one-sided derivatives
-                    idx_l = np.arange(2 * e - 2, 2 * e + 1)
-                    _, der_l = _lagrange(xn[idx_l], xp)
-                    for comp, field in ((1, 2), (0, 3)):
-                        put(field, p, idx, 0.5 * der, comp)
-                        put(field, p, idx_l, 0.5 * der_l, comp)
-                else:
-                    for comp, field in ((1, 2), (0, 3)):
-                        put(field, p, idx, der, comp)
-            else:  # quartic through the 5 nodes of this edge and its nearer neighbour
-                mid = xn[2 * e + 1]
-                if (xp < mid and e > 0) or e == n_el - 1:
-                    idx5 = np.arange(2 * e - 2, 2 * e + 3)
-                else:
-                    idx5 = np.arange(2 * e, 2 * e + 5)
-                if on_vertex:  # symmetric patch: the two edges sharing the vertex
-                    idx5 = np.arange(2 * e - 2, 2 * e + 3)
-                _, der5 = _lagrange(xn[idx5], xp)
-                for comp, field in ((1, 2), (0, 3)):
-                    put(field, p, idx5, der5, comp)
+        idx3 = 2 * e[:, None] + np.arange(3)
+        val3, der3 = _lagrange(xn[idx3], x)
+        blocks += [(0, 0, pts, idx3, val3), (1, 1, pts, idx3, val3)]
+        if slope == "element":
+            # at a vertex: the mean of the one-sided derivatives
+            idx_l = np.where(on_vertex[:, None], idx3 - 2, idx3)
+            _, der_l = _lagrange(xn[idx_l], x)
+            half = np.where(on_vertex, 0.5, 1.0)[:, None]
+            for comp, field in ((1, 2), (0, 3)):
+                blocks += [(field, comp, pts, idx3, half * der3),
+                           (field, comp, pts[on_vertex], idx_l[on_vertex],
+                            0.5 * der_l[on_vertex])]
+        else:
+            # quartic through the 5 nodes of this edge and its nearer neighbour
+            left = ((x < xn[2 * e + 1]) & (e > 0)) | (e == n_el - 1) | on_vertex
+            start = np.where(left, 2 * e - 2, 2 * e)
+            idx5 = start[:, None] + np.arange(5)
+            _, der5 = _lagrange(xn[idx5], x)
+            for comp, field in ((1, 2), (0, 3)):
+                blocks.append((field, comp, pts, idx5, der5))
+        rows = np.concatenate([(f * n + p)[:, None].repeat(i.shape[1], 1).ravel()
+                               for f, c, p, i, w in blocks])
+        cols = np.concatenate([(c * N + i).ravel() for f, c, p, i, w in blocks])
+        vals = np.concatenate([w.ravel() for f, c, p, i, w in blocks])
         return sp.csr_matrix((vals, (rows, cols)), shape=(4 * n, 2 * N))
 
     def trace(self, array: np.ndarray) -> np.ndarray:

@@ -180,7 +180,13 @@ class FemSolver:
         ksp = PETSc.KSP().create(self.comm)
         ksp.setType("preonly")
         pc = ksp.getPC()
-        pc.setType("lu")
+        if self.options.factorisation == "cholesky":
+            # symmetric indefinite: MUMPS LDLᵀ with pivoting (SYM = 2), never flagged SPD
+            self.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+            self.A.setOption(PETSc.Mat.Option.SPD, False)
+            pc.setType("cholesky")
+        else:
+            pc.setType("lu")
         pc.setFactorSolverType("mumps")
         ksp.setOperators(self.A)
         self.ksp = ksp

@@ -24,9 +24,9 @@ class MeshOptions:
 
     h_min: float = setting(1e-5, "element size at the contact point (0, 0)",
                            range=Range(1e-12, 1.0, open_hi=True))
-    rate: float = setting(0.3, "size growth with distance: h = min(h_min + rate*d, h_max)",
+    rate: float = setting(0.2, "size growth with distance: h = min(h_min + rate*d, h_max)",
                           range=POSITIVE)
-    h_max: float = setting(0.25, "largest element size (bulk of the layer)",
+    h_max: float = setting(0.5, "largest element size (bulk of the layer)",
                            range=Range(0.0, 1.0, open_lo=True))
     algorithm: str = setting("delaunay", "gmsh 2D algorithm", choices=("delaunay", "frontal", "meshadapt"))
     cache: bool = setting(True, "reuse meshes/cache/<hash>.msh built with the same parameters")

@@ -75,8 +75,6 @@ class BemSolver:
             warnings.append(f"sample points down to |x| = {small:g} lie between the two central "
                             f"markers (±{0.5 * opts.min_spacing:g}); values there are the cubic "
                             f"interpolant's")
-        if fields_dir is not None:
-            warnings.append("bem has no volume fields: fields_dir ignored")
         self.info = {
             "solver": "bem",
             "elements": "straight constant elements, midpoint collocation, exact integrals",
@@ -89,6 +87,7 @@ class BemSolver:
             "method": opts.method,
             "zener_order": config.time.order,
             "interpolation": "not-a-knot cubic spline through the top markers and corners",
+            "fields": "none: a boundary method has no volume fields (fields_dir ignored)",
             "t_assembly_s": time.perf_counter() - t0,
             "warnings": warnings,
         }

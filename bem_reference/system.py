@@ -51,8 +51,11 @@ def surface_tension(nodes: np.ndarray) -> np.ndarray:
     between neighbouring midpoints, and at the clamped corners ``s_0 = u_0/(x̄_0 − x_0)``,
     ``s_n = −u_{n−1}/(x_n − x̄_{n−1})`` (``u = 0`` at ``x = ±L/2``). The element forces
     ``ℓ_i Δ₂u`` telescope, so the discrete surface tension transmits exactly the end slopes,
-    as the weak form ``γs ∫ ∂u_y ∂v_y`` does. Three-point, second order on the smoothly
-    graded top (first order where the grading ratio jumps)."""
+    as the weak form ``γs ∫ ∂u_y ∂v_y`` does. Three-point; relative error ``(q−1)²/4q`` on a
+    grading ratio ``q`` (second order on the smoothly graded top), ``(q−1)/4`` on the two
+    central elements where the ratio jumps from ``1/q`` to ``q``. (The non-conservative
+    alternative exact for quadratics, ``2[(u_{i+1}−u_i)/h₊ − (u_i−u_{i−1})/h₋]/(h₊+h₋)``,
+    was measured 3x worse in ``u_y,max`` on the paper's layout: 1.6e−3 vs 5.0e−4.)"""
     nodes = np.asarray(nodes, float)
     mid = 0.5 * (nodes[1:] + nodes[:-1])
     ell = np.diff(nodes)

@@ -133,10 +133,11 @@ def test_surface_tension_operator_is_conservative_and_consistent():
     # on the graded mesh the mean of u'' of a quadratic is off by ~(q−1)²/4 (q = growth ratio)
     # (exactly (q−1)²/4q); first order, (q−1)/4, on the two central elements where the ratio
     # jumps from 1/q to q — they are 1e-6 long, 100x inside the load
+    # (u = x², free of round-off at the 1e-6 elements; the corner elements see u = 0 beyond)
     q = ell[201] / ell[200]
-    inner = np.r_[2:198, 202:398]
-    assert np.allclose((lap @ u)[inner], -2 / 625, rtol=(q - 1) ** 2 / (4 * q) * 1.01, atol=0)
-    assert np.allclose((lap @ u)[199:201], -2 / 625, rtol=(q - 1) / 4 * 1.01, atol=0)
+    inner = np.r_[1:199, 201:399]
+    assert np.allclose((lap @ mid ** 2)[inner], 2, rtol=(q - 1) ** 2 / (4 * q) * 1.01, atol=0)
+    assert np.allclose((lap @ mid ** 2)[199:201], 2, rtol=(q - 1) / 4 * 1.01, atol=0)
     # element means of the Gaussian load: the total force is Γ
     f = element_load(nodes, 1e-4, 0.2)
     assert np.sum(f * ell) == pytest.approx(0.2, rel=1e-12)

@@ -22,7 +22,7 @@ __all__ = ["MeshOptions", "check_against_load"]
 class MeshOptions:
     """The ``[mesh]`` section."""
 
-    h_min: float = setting(1e-5, "element size at the contact point (0, 0)",
+    h_min: float = setting(2e-5, "element size at the contact point (0, 0)",
                            range=Range(1e-12, 1.0, open_hi=True))
     rate: float = setting(0.2, "size growth with distance: h = min(h_min + rate*d, h_max)",
                           range=POSITIVE)

@@ -1,8 +1,9 @@
 """The ``ridge`` command.
 
     ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet]
+    ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
 
-Exit codes: 0 done; 1 a solver failed (what it computed is kept, the message names the step);
+Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
 2 bad input (one line naming the key, the value and the allowed range; nothing written).
 """
 
@@ -62,6 +63,30 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from .compare import compare_runs, load_run, load_tolerances, write_report
+
+    if len(args.dirs) < 2:
+        raise ConfigError("compare: give at least two run folders (the first is the reference)")
+    for name, v in (("--rtol", args.rtol), ("--atol", args.atol)):
+        if v is not None and not (v >= 0 and math.isfinite(v)):
+            raise ConfigError(f"{name} = {v}: must be a number in [0, inf)")
+    runs = [load_run(d) for d in args.dirs]
+    default, per = load_tolerances(args.tolerances, args.rtol, args.atol)
+    diffs = compare_runs(runs, default, per)
+    out = Path(args.out)
+    written = write_report(runs, diffs, out)
+    if not args.quiet:
+        _say((out / "compare.md").read_text())
+        _say(f"ridge: wrote {', '.join(str(p) for p in written)}")
+    failed = [d for d in diffs if not d.ok]
+    if failed:
+        _say("ridge: compare: tolerance exceeded for " + ", ".join(
+            f"{d.observable} ({d.run})" for d in failed), err=True)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ridge", description=(
         "Growth and decay of a visco-elastocapillary wetting ridge: FEM, BEM and exact solvers."))
@@ -74,6 +99,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(func=cmd_run)
+
+    c = sub.add_parser("compare", help="align several runs and report their differences")
+    c.add_argument("dirs", nargs="+", help="run folders; the first is the reference")
+    c.add_argument("--rtol", type=float, help="relative tolerance for every observable")
+    c.add_argument("--atol", type=float, help="absolute tolerance for every observable")
+    c.add_argument("--tolerances", help="TOML with [tolerances.<observable>] rtol/atol")
+    c.add_argument("--out", default="compare", help="folder for compare.md, compare.csv, PNGs")
+    c.add_argument("--quiet", action="store_true")
+    c.set_defaults(func=cmd_compare)
     return parser
 
 

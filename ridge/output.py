@@ -22,7 +22,7 @@ from pathlib import Path
 
 from . import mpi
 
-__all__ = ["atomic_write_text", "write_json", "CsvStream", "software_versions", "git_commit",
+__all__ = ["atomic_write_text", "write_json", "save_figure", "CsvStream", "software_versions", "git_commit",
            "fmt"]
 
 
@@ -51,6 +51,16 @@ def atomic_write_text(path: Path, text: str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> None:
+    """``fig.savefig`` through a temporary name and a rename (rank 0 only)."""
+    if not mpi.is_root():
+        return
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=dpi)
+    os.replace(tmp, path)
 
 
 def _jsonable(obj):

@@ -1,0 +1,164 @@
+"""The FEniCSx solver against the exact Fourier solution, its identities and its failures.
+
+Tolerances come from measured errors (scripts/bench_fem.py; default mesh h_min = 2e-5,
+rate = 0.2, h_max = 0.5, and the coarse test mesh h_min = 2e-5, rate = 0.4):
+
+===========================  ===================  =====================  ============
+quantity                     default mesh         coarse mesh            tolerance
+===========================  ===================  =====================  ============
+static G=0.1  uy_max         2e-5                 8e-5                   1e-4 / 3e-4
+static G=0.1  slope(1e-2)    1e-6                 2e-6                   1e-4
+static G=10   uy_max         7e-5                 6e-4                   2e-4 / 2e-3
+static G=10   slope(1e-2)    6e-6                 2e-4                   1e-4 / 1e-3
+growth t≤0.1  uy_max         ≤ 7.4e-5 (at 0⁺)     ≤ 7.5e-4 (at 0⁺)       1e-4 / 2e-3
+growth t≤0.1  slope(1e-2)    ≤ 1.5e-5             ≤ 5.4e-4               1e-4 / 2e-3
+===========================  ===================  =====================  ============
+
+The ``0⁺`` state (modulus G + G1, elastocapillary length 1e-2) is the hardest for the mesh;
+the error falls as the Maxwell arm relaxes.
+"""
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.fem
+pytest.importorskip("dolfinx")
+pytest.importorskip("gmsh")
+
+from exact.solver import FourierLayer  # noqa: E402
+from ridge.config import load_config  # noqa: E402
+from ridge.observables import surface_grid  # noqa: E402
+from ridge.solvers import SolverError  # noqa: E402
+from ridge.timegrid import TimeGrid  # noqa: E402
+
+COARSE = ["mesh.h_min=2e-5", "mesh.rate=0.4"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_fem(overrides, points_per_decade=10, fields_dir=None):
+    from fem.solver import create
+
+    cfg = load_config(None, ['solver="fem"'] + list(overrides))
+    p = cfg.params
+    x = surface_grid(p.L, p.m, cfg.output.probes, points_per_decade, cfg.x_lo)
+    grid = None if cfg.case.value == "static" else TimeGrid.build(cfg.time, cfg.output.snapshots)
+    solver = create(cfg, x, grid, fields_dir)
+    return cfg, x, list(solver.run()), solver
+
+
+def rel_errors(cfg, x, history):
+    """Relative errors of u_y(0) and the slope at 1e-2 at every time, against the exact."""
+    times = np.array([t for t, _ in history])
+    ex = FourierLayer(cfg.params).fields(cfg.case, times, np.array([0.0, 0.01]))
+    uy = np.array([pr.uy[pr.at(0.0)] for _, pr in history])
+    sl = np.array([pr.slope[pr.at(0.01)] for _, pr in history])
+    return times, np.abs(uy / ex["uy"][:, 0] - 1), np.abs(sl / ex["slope"][:, 1] - 1)
+
+
+@pytest.mark.parametrize("G, mesh, tol_uy, tol_slope", [
+    (0.1, [], 1e-4, 1e-4), (10.0, [], 2e-4, 1e-4),
+    (0.1, COARSE, 3e-4, 1e-4), (10.0, COARSE, 2e-3, 1e-3)])
+def test_static_against_exact(G, mesh, tol_uy, tol_slope):
+    cfg, x, hist, solver = run_fem(['case="static"', f"material.G={G}"] + mesh)
+    assert len(hist) == 1 and hist[0][0] == math.inf
+    _, e_uy, e_sl = rel_errors(cfg, x, hist)
+    assert e_uy[0] < tol_uy and e_sl[0] < tol_slope, (e_uy, e_sl)
+    # the near-field profile, relative to its maximum
+    prof = hist[0][1]
+    ex = FourierLayer(cfg.params).fields(cfg.case, [math.inf], x)
+    near = np.abs(x) < 5
+    err = np.max(np.abs(prof.uy - ex["uy"][0])[near]) / np.max(np.abs(ex["uy"][0]))
+    assert err < (5e-4 if not mesh else 2e-3)
+    info = solver.info
+    for key in ("cells", "dofs", "min_angle_deg", "timings", "warnings", "factorisations"):
+        assert key in info
+    assert info["factorisations"] == 1 and info["solves"] == 1
+    assert abs(info["load_integral_error"]) < 1e-10
+
+
+def test_growth_against_exact_on_the_default_mesh_meets_the_target_early():
+    """Issue target (1e-4 relative in u_y,max and the slope at 1e-2) at every step up to
+    t = 0.1, where the mesh error is largest (the full t_end = 6 run: scripts/bench_fem.py)."""
+    cfg, x, hist, solver = run_fem(["time.t_end=0.1", "output.snapshots=[0.0, 0.1]"])
+    times, e_uy, e_sl = rel_errors(cfg, x, hist)
+    assert times[0] == 0.0 and len(times) == TimeGrid.build(cfg.time, [0.0, 0.1]).n_steps + 1
+    assert e_uy.max() < 1e-4, (e_uy.max(), times[e_uy.argmax()])
+    assert e_sl.max() < 1e-4, (e_sl.max(), times[e_sl.argmax()])
+
+
+def test_growth_against_exact_at_several_times_coarse():
+    cfg, x, hist, _ = run_fem(COARSE + ["time.t_end=0.5", "output.snapshots=[0.0, 0.01, 0.5]"])
+    times, e_uy, e_sl = rel_errors(cfg, x, hist)
+    for t in (0.0, 1e-3, 1e-2, 0.1, 0.5):
+        i = int(np.argmin(np.abs(times - t)))
+        assert e_uy[i] < 2e-3 and e_sl[i] < 2e-3, (t, e_uy[i], e_sl[i])
+
+
+def test_factorisations_per_block_and_back_substitutions_otherwise():
+    """One factorisation for 0⁺, then per block one for its first step (order 2: the step
+    ratio differs) and one for the rest; every other step is a back-substitution."""
+    cfg, x, hist, solver = run_fem(COARSE + ["time.t_end=0.01", "output.snapshots=[0.0]"])
+    grid = TimeGrid.build(cfg.time, [0.0])
+    n_two = sum(1 for b in grid.blocks if b.n > 1)
+    assert solver.info["solves"] == grid.n_steps + 1
+    assert solver.info["factorisations"] <= 1 + len(grid.blocks) + n_two
+
+
+def test_decay_is_static_minus_growth_to_solver_precision(tmp_path):
+    base = COARSE + ["time.t_end=0.02", "output.snapshots=[0.0, 0.02]"]
+    _, _, static, _ = run_fem(base + ['case="static"'])
+    _, _, growth, _ = run_fem(base + ['case="growth"'])
+    _, _, decay, solver = run_fem(base + ['case="decay"'], fields_dir=tmp_path)
+    us = static[0][1]
+    scale = np.max(np.abs(us.uy))
+    assert [t for t, _ in growth] == [t for t, _ in decay]
+    for (_, g), (_, d) in zip(growth, decay):
+        for f in ("ux", "uy", "slope"):
+            diff = getattr(us, f) - getattr(g, f) - getattr(d, f)
+            assert np.max(np.abs(diff)) < 1e-9 * scale, f
+    # ParaView fields at the snapshots: u (P2), p, the Maxwell-arm stress
+    assert solver.info["fields"]["times"] == [0.0, 0.02]
+    for name in ("u.pvd", "p.pvd", "maxwell_stress.pvd"):
+        assert (tmp_path / name).exists()
+
+
+def test_nan_names_the_step_and_keeps_the_history(monkeypatch):
+    from fem import solver as fem_solver
+
+    original = fem_solver.FemSolver._solve
+
+    def poisoned(self, rhs, out, step, t):
+        original(self, rhs, out, step, t)
+        if step == 3:
+            out.x.array[:] = np.nan
+
+    monkeypatch.setattr(fem_solver.FemSolver, "_solve", poisoned)
+    kept = []
+    with pytest.raises(SolverError) as err:
+        cfg = load_config(None, ['solver="fem"', "time.t_end=0.01", "output.snapshots=[0.0]"]
+                          + COARSE)
+        x = surface_grid(cfg.params.L, cfg.params.m, (), 5)
+        s = fem_solver.create(cfg, x, TimeGrid.build(cfg.time, [0.0]))
+        for t, prof in s.run():
+            kept.append(t)
+    assert err.value.step == 3 and "step 3 (t = 3e-05)" in str(err.value)
+    assert "NaN" in str(err.value) and len(kept) == 3  # 0⁺, steps 1 and 2
+
+
+def test_singular_matrix_is_a_solver_error(monkeypatch):
+    """A MUMPS failure (here: a zero matrix) is reported with the step, not a traceback."""
+    from fem import solver as fem_solver
+
+    cfg = load_config(None, ['solver="fem"', 'case="static"'] + COARSE)
+    x = surface_grid(cfg.params.L, cfg.params.m, (), 5)
+    s = fem_solver.create(cfg, x, None)
+    s.A_base.zeroEntries()
+    s.K.zeroEntries()
+    with pytest.raises(SolverError, match="MUMPS"):
+        list(s.run())

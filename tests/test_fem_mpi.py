@@ -1,0 +1,75 @@
+"""Serial = ``mpirun -n 2``: the FEM profiles agree to solver round-off on every rank.
+
+Run directly (``python tests/test_fem_mpi.py OUT.npy [--set ...]``) it solves a short growth
+case and saves ``[t, ux, uy, slope, dux]`` per step; under MPI it also checks that every rank
+yields the identical, complete profile. The test runs it serially and with ``mpirun -n 2``.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ['solver="fem"', "time.t_end=0.01", "output.snapshots=[0.0, 0.01]",
+        "mesh.h_min=2e-5", "mesh.rate=0.4"]
+
+
+def _main(out, overrides):
+    from mpi4py import MPI
+
+    from fem.solver import create
+    from ridge.config import load_config
+    from ridge.observables import surface_grid
+    from ridge.timegrid import TimeGrid
+
+    cfg = load_config(None, CASE + overrides)
+    x = surface_grid(cfg.params.L, cfg.params.m, cfg.output.probes, 10, cfg.x_lo)
+    grid = None if cfg.case.value == "static" else TimeGrid.build(cfg.time, cfg.output.snapshots)
+    solver = create(cfg, x, grid)
+    res = np.array([np.concatenate([[t], p.ux, p.uy, p.slope, p.dux]) for t, p in solver.run()])
+    everyone = MPI.COMM_WORLD.gather(res)
+    if MPI.COMM_WORLD.rank == 0:
+        for other in everyone[1:]:
+            if not np.array_equal(other, everyone[0]):
+                raise SystemExit("ranks yielded different profiles")
+        np.save(out, res)
+
+
+def _run(tmp_path, n, overrides=()):
+    out = tmp_path / f"np{n}.npy"
+    cmd = [sys.executable, __file__, str(out), *overrides]
+    if n > 1:
+        mpirun = shutil.which("mpirun")
+        if mpirun is None:
+            pytest.skip("mpirun not found")
+        cmd = [mpirun, "-n", str(n), *cmd]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1",
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return np.load(out)
+
+
+@pytest.mark.mpi
+@pytest.mark.fem
+@pytest.mark.parametrize("case", ["growth", "decay"])
+def test_serial_equals_two_ranks(tmp_path, case):
+    pytest.importorskip("dolfinx")
+    serial = _run(tmp_path, 1, [f'case="{case}"'])
+    parallel = _run(tmp_path, 2, [f'case="{case}"'])
+    assert serial.shape == parallel.shape
+    assert np.array_equal(serial[:, 0], parallel[:, 0])  # the same times
+    # MUMPS on 2 ranks orders the elimination differently: round-off only (measured 2e-11)
+    scale = np.max(np.abs(serial[:, 1:]))
+    assert np.max(np.abs(serial[:, 1:] - parallel[:, 1:])) < 1e-9 * scale
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    _main(sys.argv[1], sys.argv[2:])

@@ -14,13 +14,17 @@ export OMPI_MCA_rmaps_base_oversubscribe := 1
 export OMP_NUM_THREADS := 1
 
 .PHONY: setup run test test-all paper bench clean
+GROWTH  := configs/growth.toml
 
 setup:
 	@bash scripts/bootstrap.sh
 
-## make run: the main job — the paper's growth case, solved exactly; files under $(OUT)/
+## make run: the main job — the paper's growth case by the exact, FEM and BEM solvers, compared
 run: setup
-	$(RIDGE) run configs/growth.toml --out $(OUT)/growth-fourier --force
+	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/fourier --force
+	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/fem --force --set solver=fem
+	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/bem --force --set solver=bem
+	$(RIDGE) compare $(OUT)/growth/fourier $(OUT)/growth/fem $(OUT)/growth/bem --out $(OUT)/growth/compare
 
 ## make test: the fast suite (seconds each), including the mpirun -n 2 checks
 test: setup
@@ -29,6 +33,10 @@ test: setup
 ## make test-all: everything, including the long studies marked slow
 test-all: setup
 	$(PYTEST) -q
+
+## make paper: every panel of the paper's Figs 2-6 and results/REPORT.md (about 10 minutes)
+paper: setup
+	$(PY) scripts/paper.py --out results --runs $(OUT)/paper-runs
 
 clean:
 	rm -rf $(OUT) .pytest_cache

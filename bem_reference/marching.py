@@ -45,6 +45,26 @@ from .system import LayerSystem
 __all__ = ["march"]
 
 
+def _refine(system, lu, a_lu, a, rhs, solve, stats, rtol=1e-13, maxiter=40):
+    """Solve ``(a B + C) v = rhs`` with the LU of ``a_lu B + C`` by iterative refinement
+    ``v ← v + (a_lu B + C)⁻¹ (rhs − (a B + C) v)``: contracts by ``|a − a_lu| ‖M⁻¹B‖`` per sweep.
+    Stops when the correction is below ``rtol`` of ``v``; ``None`` if it does not converge."""
+    B, C = system.B, system.C
+    v = solve(lu, rhs)
+    last = np.inf
+    for it in range(1, maxiter + 1):
+        dv = solve(lu, rhs - a * (B @ v) - C @ v)
+        v = v + dv
+        size = np.abs(dv).max()
+        if size <= rtol * np.abs(v).max():
+            stats["refinement_sweeps"] = stats.get("refinement_sweeps", 0) + it
+            return v
+        if size > 0.9 * last:  # not contracting
+            return None
+        last = size
+    return None
+
+
 def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | None,
           method: str = "recursion", stats: dict | None = None,
           order: int = 2) -> Iterator[tuple[float, np.ndarray]]:
@@ -108,7 +128,15 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     loads: dict[float, np.ndarray] = {}
     for step in grid.steps():
         z = zener_step(step.dt, tau, dt_prev, order)
-        if z.b_new != b_lu:
+        if z.b_new != b_lu and step.first_in_block:
+            # the block's own matrix: that of its steps after the first (step ratio 1)
+            main = zener_step(step.dt, tau, step.dt, order) if order == 2 else z
+            if grid.blocks[step.block].n == 1:
+                main = z
+            if main.b_new != b_lu:
+                lu, b_lu = factor(G + G1 * main.b_new,
+                                  f" (step {step.index}, dt = {step.dt:g})"), main.b_new
+        elif z.b_new != b_lu:
             lu, b_lu = factor(G + G1 * z.b_new, f" (step {step.index}, dt = {step.dt:g})"), z.b_new
         force = line_force(case, params.gamma, step.t)
         if force not in loads:
@@ -123,7 +151,15 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
             stats["t_history"] += time.perf_counter() - t0
         else:
             known = z.decay * q + (G1 * z.b_old) * dw
-        v = solve(lu, loads[force] - known + (G1 * z.b_new) * w)
+        rhs = loads[force] - known + (G1 * z.b_new) * w
+        if z.b_new == b_lu:
+            v = solve(lu, rhs)
+        else:  # first step of a block at order 2: refine with the block's LU
+            v = _refine(system, lu, G + G1 * b_lu, G + G1 * z.b_new, rhs, solve, stats)
+            if v is None:
+                lu, b_lu = factor(G + G1 * z.b_new, f" (step {step.index}, dt = {step.dt:g})"), \
+                    z.b_new
+                v = solve(lu, rhs)
         w_new = B @ v
         dw = w_new - w
         if method == "history":

@@ -21,6 +21,7 @@ BEM has no volume fields: ``fields_dir`` is ignored (noted in ``info``).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from pathlib import Path
@@ -36,19 +37,50 @@ from .geometry import build_boundary, check_layout, top_nodes
 from .marching import march
 from .system import LayerSystem
 
-__all__ = ["create", "BemSolver", "top_profile"]
+__all__ = ["create", "BemSolver", "TopInterpolant", "top_profile"]
+
+
+class TopInterpolant:
+    """The not-a-knot cubic spline through the top markers and the clamped corners (``u = 0``),
+    as two fixed matrices: values and first derivatives at ``x`` of the spline of any marker
+    data (the spline is linear in the data), so each step costs four matrix-vector products."""
+
+    def __init__(self, nodes: np.ndarray, x: np.ndarray, maps=None):
+        nodes = np.asarray(nodes, float)
+        mid = 0.5 * (nodes[1:] + nodes[:-1])
+        xs = np.concatenate([[nodes[0]], mid, [nodes[-1]]])
+        self.x = np.asarray(x, float)
+        spline = CubicSpline(xs, np.eye(len(xs))[:, 1:-1], bc_type="not-a-knot")  # corners: 0
+        self.value = spline(self.x)
+        self.deriv = spline(self.x, 1)
+        if maps is not None:  # straight from the reduced unknowns: [value; deriv] @ E
+            W = np.vstack([self.value, self.deriv])
+            self._Wx, self._Wy = W @ maps[0], W @ maps[1]
+
+    def profile(self, ux: np.ndarray, uy: np.ndarray) -> Profile:
+        return Profile(x=self.x, ux=self.value @ ux, uy=self.value @ uy,
+                       slope=self.deriv @ uy, dux=self.deriv @ ux)
+
+    def from_unknowns(self, v: np.ndarray) -> Profile:
+        n = len(self.x)
+        ax, ay = self._Wx @ v[0::2], self._Wy @ v[1::2]
+        return Profile(x=self.x, ux=ax[:n], uy=ay[:n], slope=ay[n:], dux=ax[n:])
 
 
 def top_profile(nodes: np.ndarray, ux: np.ndarray, uy: np.ndarray, x: np.ndarray) -> Profile:
     """Profile at ``x`` from the marker values: cubic spline through the midpoints and the
     clamped corners (``u = 0``), differentiated for the slopes."""
-    nodes = np.asarray(nodes, float)
-    mid = 0.5 * (nodes[1:] + nodes[:-1])
-    xs = np.concatenate([[nodes[0]], mid, [nodes[-1]]])
-    sx = CubicSpline(xs, np.concatenate([[0.0], ux, [0.0]]), bc_type="not-a-knot")
-    sy = CubicSpline(xs, np.concatenate([[0.0], uy, [0.0]]), bc_type="not-a-knot")
-    x = np.asarray(x, float)
-    return Profile(x=x, ux=sx(x), uy=sy(x), slope=sy(x, 1), dux=sx(x, 1))
+    return TopInterpolant(nodes, x).profile(ux, uy)
+
+
+@functools.lru_cache(maxsize=2)
+def _system(opts, L: float, layout: str) -> LayerSystem:
+    """The assembled, reduced operators depend on the layout and ``L`` only (not on ``G``,
+    ``G1``, ``γ``, ``m``): kept for the next solver of the same layout (the driver's relaxed-state
+    solve, sweeps over the material)."""
+    bd = build_boundary(opts, L)
+    return LayerSystem(bd, top_nodes(L, opts.top, opts.min_spacing), symmetry=opts.symmetry,
+                       rcond_min=opts.rcond_min, layout=layout)
 
 
 class BemSolver:
@@ -59,14 +91,13 @@ class BemSolver:
         check_layout(opts, p.m, p.L)   # ConfigError: one line, exit 2
         t0 = time.perf_counter()
         self.nodes = top_nodes(p.L, opts.top, opts.min_spacing)
-        bd = build_boundary(opts, p.L)
         layout = (f"ends = {opts.ends}, base = {opts.base}, top = {opts.top}, min_spacing = "
                   f"{opts.min_spacing:g} (L = {p.L:g})")
         try:
-            self.system = LayerSystem(bd, self.nodes, symmetry=opts.symmetry,
-                                      rcond_min=opts.rcond_min, layout=layout)
+            self.system = _system(opts, p.L, layout)
         except np.linalg.LinAlgError as exc:
             raise SolverError(str(exc)) from None
+        self.interp = TopInterpolant(self.nodes, self.x, self.system.top_maps())
         ell = np.diff(self.nodes)
         half = ell[opts.top // 2:]
         warnings = []
@@ -78,7 +109,8 @@ class BemSolver:
         self.info = {
             "solver": "bem",
             "elements": "straight constant elements, midpoint collocation, exact integrals",
-            "markers": {"ends": opts.ends, "base": opts.base, "top": opts.top, "total": bd.n},
+            "markers": {"ends": opts.ends, "base": opts.base, "top": opts.top,
+                        "total": self.system.bd.n},
             "min_spacing": opts.min_spacing,
             "top_growth_ratio": float(half[1] / half[0]) if len(half) > 1 else 1.0,
             "top_max_spacing": float(half.max()),
@@ -107,14 +139,14 @@ class BemSolver:
             except np.linalg.LinAlgError as exc:  # step 0 is 0+ (or the static solve)
                 raise SolverError(str(exc), index, float(times[min(index, len(times) - 1)])) \
                     from None
-            ux, uy = self.system.top_u(v)
-            prof = top_profile(self.nodes, ux, uy, self.x)
+            prof = self.interp.from_unknowns(v)
             if not prof.finite():
                 raise SolverError("non-finite displacements", index, t)
             self.info.update({"factorisations": stats.get("factorisations", 0),
                               "t_factor_s": stats.get("t_factor", 0.0),
                               "t_solve_s": stats.get("t_solve", 0.0),
                               "t_history_s": stats.get("t_history", 0.0),
+                              "refinement_sweeps": stats.get("refinement_sweeps", 0),
                               "t_run_s": time.perf_counter() - t_start})
             index += 1
             yield t, prof

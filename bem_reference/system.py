@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+from scipy import sparse
 from scipy.special import erf, erfc
 
 from .geometry import Boundary
@@ -108,18 +109,6 @@ class LayerSystem:
         ic = np.concatenate([bd.on("base"), bd.on("right"), bd.on("left")])
         nt = len(it)
         self.nt = nt
-        Dfull, S, self.c = boundary_operators(bd)
-        rows_t, rows_c = _interleave(it), _interleave(ic)
-        Du = Dfull[:, rows_t]                          # columns: top u (x, y interleaved)
-        Sc = S[:, rows_c]
-        Sy = S[:, 2 * it + 1]                          # columns: top t_y
-        Scc, Stc = Sc[rows_c], Sc[rows_t]
-        lu = sla.lu_factor(Scc, check_finite=False)
-        rc = _rcond(lu, np.abs(Scc).sum(axis=0).max())
-        if not rc > rcond_min:
-            raise np.linalg.LinAlgError(
-                f"singular clamped-side single layer (rcond = {rc:.2e}) for the marker layout "
-                f"{layout}")
         self.symmetry = symmetry
         if symmetry:
             # keep the equations of the right half; full top u from the right half:
@@ -139,11 +128,32 @@ class LayerSystem:
             def fold(A):
                 return A
         self.R = keep
-        K = sla.lu_solve(lu, Stc[keep].T, trans=1).T   # K = S_tc S_cc⁻¹ (kept rows)
-        self.B = fold(Du[rows_t[keep]]) - K @ fold(Du[rows_c])
-        self.F = Sy[rows_t[keep]] - K @ Sy[rows_c]
+        # operators at the collocation points needed: all clamped ones, the kept top ones
+        it_keep = it[keep[0::2] // 2]
+        row_el = np.concatenate([ic, it_keep])
+        pts = bd.mid[row_el]
+        D = double_layer(pts, bd)
+        self.c = free_term(pts, bd, D)                      # ½δ at every midpoint
+        for r, e in enumerate(row_el):                      # c acts on the element's own u
+            D[2 * r:2 * r + 2, 2 * e:2 * e + 2] += self.c[2 * r:2 * r + 2]
+        S = single_layer(pts, bd)
+        rc_, rt_ = np.arange(2 * len(ic)), 2 * len(ic) + np.arange(2 * len(it_keep))
+        cols_t, cols_c = _interleave(it), _interleave(ic)
+        Du = D[:, cols_t]                                   # columns: top u (x, y interleaved)
+        Sy = S[:, 2 * it + 1]                               # columns: top t_y
+        Scc, Stc = S[np.ix_(rc_, cols_c)], S[np.ix_(rt_, cols_c)]
+        lu = sla.lu_factor(Scc, check_finite=False)
+        rc = _rcond(lu, np.abs(Scc).sum(axis=0).max())
+        if not rc > rcond_min:
+            raise np.linalg.LinAlgError(
+                f"singular clamped-side single layer (rcond = {rc:.2e}) for the marker layout "
+                f"{layout}")
+        K = sla.lu_solve(lu, Stc.T, trans=1).T         # K = S_tc S_cc⁻¹ (kept rows)
+        self.B = fold(Du[rt_]) - K @ fold(Du[rc_])
+        self.F = Sy[rt_] - K @ Sy[rc_]
         C = np.zeros((len(keep), 2 * nt))
-        C[:, 1::2] = -gamma_s * (self.F @ surface_tension(self.nodes))   # acts on u_y only
+        lap = sparse.csr_matrix(surface_tension(self.nodes))  # tridiagonal
+        C[:, 1::2] = -gamma_s * (lap.T @ self.F.T).T          # acts on u_y only
         self.C = fold(C)
         self.K, self.Scc_lu = K, lu
         self.n_unknowns = self.B.shape[0]

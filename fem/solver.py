@@ -10,28 +10,35 @@ Weak form (§3): find ``(u, p)`` with ``u = 0`` on base and ends such that for a
 
     ∫ 2G ε(u):ε(v) + 2h:ε(v) − p div v − q div u dx + γs ∫_top ∂x u_y ∂x v_y ds = ∫_top f v_y ds
 
-Time stepping: the recursion for the Maxwell-arm stress, exact for strain linear in time over
-a step (Simo & Hughes, *Computational Inelasticity*, Springer 1998, ch. 10,
-DOI 10.1007/b98904)::
+Time stepping: the recursive form of the hereditary integral (Simo & Hughes, *Computational
+Inelasticity*, Springer 1998, ch. 10, DOI 10.1007/b98904), with the coefficients of
+:func:`ridge.zener.zener_step` shared by every solver of the project::
 
-    h_{n+1} = e h_n + G1 β (ε_{n+1} − ε_n),   e = e^{−Δt/τ},  β = (τ/Δt)(1 − e)
+    h_{n+1} = e h_n + G1 [b_new (ε_{n+1} − ε_n) + b_old (ε_n − ε_{n−1})],   e = e^{−Δt/τ}
+
+``[time] order = 1`` is FORMULATION §3 (``b_new = β = (τ/Δt)(1 − e)``, ``b_old = 0``: strain
+linear over a step); ``order = 2`` (default) interpolates the strain quadratically through
+three steps, second order for every ``Δt/τ`` (see :mod:`ridge.zener`).
 
 Storage of ``h``: because ``ε`` is linear in ``u`` and the recursion is linear,
 ``h_n = ε(w_n)`` exactly for the displacement-space vector ``w`` obeying the same recursion,
-``w_{n+1} = e w_n + G1 β (u_{n+1} − u_n)``. This *is* the DG1 tensor storage of ``h``
+``w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]``. This *is* the DG1 tensor storage of ``h``
 (``ε`` of a P2 field is exactly DG1) without its cost: with ``K`` the assembled
 ``∫ 2 ε(u):ε(v)`` matrix the history load ``∫ 2h_n:ε(v)`` is ``K w_n`` — one SpMV per step, no
 per-step form assembly, one extra vector of memory. Quadrature storage would need a per-step
 assembly of the history form and ``O(cells × points × 3)`` memory for the same numbers.
 
-Each step solves, with ``μ = G + G1 β`` (constant within a block of constant ``Δt``)::
+Each step solves, with ``μ = G + G1 b_new`` (constant within a block of constant ``Δt``,
+except at its first step under ``order = 2``, whose step ratio differs)::
 
-    [μ K + B + S] x_{n+1} = Γ(t_{n+1}) F₁ − K (e w_n − G1 β u_n)
+    [μ K + B + S] x_{n+1} = Γ(t_{n+1}) F₁ − K (e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1}))
 
 ``B`` the pressure coupling, ``S`` the surface tension, ``F₁`` the unit-strength load. The
 matrix ``μ K + B + S`` is formed from assembled PETSc matrices (``axpy`` on one fixed
-nonzero pattern, so MUMPS reuses its symbolic analysis); MUMPS factorises once per block and
-only back-substitutes inside it. ``0⁺`` is the limit ``Δt → 0`` (``e = β = 1``): ``μ = G + G1``.
+nonzero pattern, so MUMPS reuses its symbolic analysis); it is symmetric indefinite and MUMPS
+factorises it as ``LDLᵀ`` (half the work of LU) once per distinct ``μ`` — per block, its first
+step and the rest — and only back-substitutes otherwise. ``0⁺`` is the limit ``Δt → 0``
+(``e = b_new = 1``, :data:`ridge.zener.JUMP`): ``μ = G + G1``.
 
 Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``u = w = 0``),
 ``Γ = γ`` for ``t ≥ 0⁺``. ``decay`` starts from the relaxed static state (``u = u_s``,

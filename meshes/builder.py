@@ -5,7 +5,8 @@ line, so a mesh node sits exactly there and the top is two lines meeting at it. 
 (looked up by name by the solver): ``top`` (``y = 0``), ``base`` (``y = −1``), ``ends``
 (``x = ±L/2``), ``layer`` (the surface).
 
-Element size: ``h(d) = min(h_min + rate·d, h_max)`` with ``d`` the distance to ``(0, 0)``,
+Element size: :meth:`MeshOptions.size` — ``min(h_min + rate·d, h_max)`` with ``d`` the distance
+to ``(0, 0)`` (faster growth ``tip_rate`` inside ``tip_radius``),
 imposed through a gmsh size callback (no size from points, curvature or boundary extension), so
 it is honoured the same way along the top line and in the bulk. ``Geometry.Tolerance`` is set
 far below ``h_min`` so that ``h_min`` down to ``1e−9`` works.
@@ -90,7 +91,7 @@ def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
 
         def size(dim, tag, x, y, z, lc):
-            return min(h_min + rate * math.hypot(x, y), h_max)
+            return options.size(math.hypot(x, y))
 
         gmsh.model.mesh.setSizeCallback(size)
         gmsh.model.mesh.generate(2)

@@ -1,17 +1,18 @@
 """The FEniCSx solver against the exact Fourier solution, its identities and its failures.
 
 Tolerances come from measured errors (scripts/bench_fem.py; default mesh h_min = 2e-5,
-rate = 0.2, h_max = 0.5, and the coarse test mesh h_min = 2e-5, rate = 0.4):
+rate = 0.2, tip_rate = 0.4 inside 1e-3, h_max = 0.5: 1801 cells, 8830 DOFs; and the coarse
+test mesh h_min = 2e-5, rate = 0.4):
 
 ===========================  ===================  =====================  ============
 quantity                     default mesh         coarse mesh            tolerance
 ===========================  ===================  =====================  ============
-static G=0.1  uy_max         2e-5                 8e-5                   1e-4 / 3e-4
-static G=0.1  slope(1e-2)    1e-6                 2e-6                   1e-4
-static G=10   uy_max         7e-5                 6e-4                   2e-4 / 2e-3
-static G=10   slope(1e-2)    6e-6                 2e-4                   1e-4 / 1e-3
-growth t≤0.1  uy_max         ≤ 7.4e-5 (at 0⁺)     ≤ 7.5e-4 (at 0⁺)       1e-4 / 2e-3
-growth t≤0.1  slope(1e-2)    ≤ 1.5e-5             ≤ 5.4e-4               1e-4 / 2e-3
+static G=0.1  uy_max         2.4e-5               8e-5                   1e-4 / 3e-4
+static G=0.1  slope(1e-2)    4e-7                 2e-6                   1e-4
+static G=10   uy_max         6.6e-5               6e-4                   2e-4 / 2e-3
+static G=10   slope(1e-2)    1.0e-5               2e-4                   1e-4 / 1e-3
+growth t≤0.1  uy_max         ≤ 7.9e-5 (at 0⁺)     ≤ 7.5e-4 (at 0⁺)       1e-4 / 2e-3
+growth t≤0.1  slope(1e-2)    ≤ 2.9e-5             ≤ 5.4e-4               1e-4 / 2e-3
 ===========================  ===================  =====================  ============
 
 The ``0⁺`` state (modulus G + G1, elastocapillary length 1e-2) is the hardest for the mesh;

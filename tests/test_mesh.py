@@ -39,7 +39,7 @@ def test_size_law_is_honoured_from_the_contact_point_to_the_cap(tmp_path, h_min)
     opts, (mesh, _, _, groups, info) = _build(tmp_path, h_min=h_min, rate=0.3, h_max=0.5)
     x, lengths, dist = _edges(mesh)
     assert np.min(np.linalg.norm(x, axis=1)) == 0.0  # the contact node sits exactly there
-    target = np.minimum(h_min + opts.rate * dist, opts.h_max)
+    target = np.array([opts.size(d) for d in dist])
     ratio = lengths.max(axis=1) / target
     assert 0.3 < ratio.min() and ratio.max() < 2.0, (ratio.min(), ratio.max())
     assert h_min / 2 < info["h_smallest"] < 2 * h_min
@@ -95,7 +95,10 @@ def test_h_min_against_the_load_width():
     msgs = check_against_load(MeshOptions(h_min=5e-5), m=1e-4, L=50.0)
     assert len(msgs) == 1 and "m/5" in msgs[0]
     assert check_against_load(MeshOptions(), m=1e-4, L=50.0) == []
-    assert math.isclose(MeshOptions().size(1.0), 0.2 + 2e-5)
+    o = MeshOptions()
+    assert math.isclose(o.size(1.0), 2e-5 + 0.4e-3 + 0.2 * (1.0 - 1e-3))
+    assert math.isclose(o.size(1e-4), 2e-5 + 0.4e-4) and o.size(10.0) == o.h_max
+    assert math.isclose(MeshOptions(tip_radius=0.0).size(1.0), 0.2 + 2e-5)
 
 
 def test_fem_create_refuses_bad_mesh_before_gmsh_runs(monkeypatch):

@@ -13,7 +13,7 @@ export OMPI_MCA_rmaps_base_oversubscribe := 1
 # One thread per MPI rank: the machine has two cores.
 export OMP_NUM_THREADS := 1
 
-.PHONY: setup run test test-all paper bench clean
+.PHONY: setup run test test-all paper bench converge clean
 GROWTH  := configs/growth.toml
 
 setup:
@@ -37,6 +37,10 @@ test-all: setup
 ## make paper: every panel of the paper's Figs 2-6 and results/REPORT.md (about 10 minutes)
 paper: setup
 	$(PY) scripts/paper.py --out results --runs $(OUT)/paper-runs
+
+## make converge: the refinement studies of results/convergence/*.toml (several minutes)
+converge: setup
+	$(RIDGE) converge results/convergence/*.toml
 
 clean:
 	rm -rf $(OUT) .pytest_cache

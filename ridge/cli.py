@@ -2,6 +2,7 @@
 
     ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet]
     ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
+    ridge converge STUDY.toml [...] [--out DIR]
 
 Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
 2 bad input (one line naming the key, the value and the allowed range; nothing written).
@@ -87,6 +88,18 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_converge(args) -> int:
+    from .converge import run_study
+
+    for study in args.studies:
+        result = run_study(study, Path(args.out) if args.out else None, quiet=args.quiet)
+        orders = ", ".join(f"{k} {v:.2f}" for k, v in result["observed_order"].items())
+        expected = result.get("expected_order")
+        _say(f"ridge: {result['study']}: observed orders {orders}"
+             + (f" (expected {expected:g})" if expected else ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ridge", description=(
         "Growth and decay of a visco-elastocapillary wetting ridge: FEM, BEM and exact solvers."))
@@ -108,6 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="compare", help="folder for compare.md, compare.csv, PNGs")
     c.add_argument("--quiet", action="store_true")
     c.set_defaults(func=cmd_compare)
+
+    v = sub.add_parser("converge", help="refinement studies: error tables, observed orders, plots")
+    v.add_argument("studies", nargs="+", help="study TOML files (see ridge/converge.py)")
+    v.add_argument("--out", help="output folder (default: beside the study file, named after it)")
+    v.add_argument("--quiet", action="store_true")
+    v.set_defaults(func=cmd_converge)
     return parser
 
 

@@ -1,0 +1,189 @@
+"""``ridge converge STUDY.toml``: a refinement study of one setting, errors and observed orders.
+
+A study file names a base run config, the key it refines and its values::
+
+    [study]
+    base = "configs/growth.toml"        # relative to the study file, else to the project root
+    set = ["solver=fem", "time.t_end=1"]  # overrides applied to every level
+    vary = "mesh.h_min"                  # the refined key (any --set key), or a list of keys
+    values = [1e-4, 5e-5, 2e-5, 1e-5]    # coarse to fine (a list per level when vary is a list)
+    h = "value"                          # refinement parameter from the (first) value: value | inverse
+    against = "exact"                    # exact (same config, solver = fourier) | finest level
+    x_axis = "dofs"                      # abscissa of the plot: "h" or a summary solver_info key
+    observables = ["uy_max", "slope_at_0.01", "slope_at_1"]
+    fit_levels = 3                       # observed order: least squares over the finest levels
+    expected_order = 2.0                 # optional: reported beside the observed one
+
+Error of an observable: ``max_t |a(t) − e(t)| / max_t |e(t)|`` over the history (or the single
+static row), with ``e`` the reference aligned by :func:`ridge.compare._align`; the pointwise
+``max_t |a − e|/|e|`` is written too. Writes ``errors.csv``, ``orders.json`` and ``<name>.png``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .compare import _align, load_run
+from .config import apply_overrides, parse_config
+from .driver import run_single
+from .output import atomic_write_text, save_figure, write_json
+from .schema import ConfigError
+
+__all__ = ["run_study", "observed_order"]
+
+ROOT = Path(__file__).resolve().parent.parent
+STUDY_KEYS = {"base", "set", "vary", "values", "h", "against", "x_axis", "observables",
+              "fit_levels", "expected_order", "name"}
+
+
+def observed_order(h, err, levels: int) -> float:
+    """Slope of ``log err`` against ``log h`` over the ``levels`` finest points (dolfiny's fit)."""
+    h, err = np.asarray(h, float)[-levels:], np.asarray(err, float)[-levels:]
+    ok = (err > 0) & np.isfinite(err)
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(h[ok]), np.log(err[ok]), 1)[0])
+
+
+def _load_study(path: Path) -> dict:
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such study file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML: {exc}") from None
+    study = raw.get("study")
+    if not isinstance(study, dict):
+        raise ConfigError(f"{path}: needs a [study] table")
+    unknown = sorted(set(study) - STUDY_KEYS)
+    if unknown:
+        raise ConfigError(f"[study] {unknown[0]}: unknown key; allowed keys: {', '.join(sorted(STUDY_KEYS))}")
+    for key in ("base", "vary", "values"):
+        if key not in study:
+            raise ConfigError(f"[study] {key}: missing")
+    if not isinstance(study["values"], list) or len(study["values"]) < 2:
+        raise ConfigError(f"[study] values = {study['values']!r}: must be a list of at least 2 values")
+    if study.get("h", "value") not in ("value", "inverse"):
+        raise ConfigError(f"[study] h = {study['h']!r}: must be value or inverse")
+    if study.get("against", "exact") not in ("exact", "finest"):
+        raise ConfigError(f"[study] against = {study['against']!r}: must be exact or finest")
+    fit = study.get("fit_levels", 3)
+    if isinstance(fit, bool) or not isinstance(fit, int) or not 2 <= fit <= len(study["values"]):
+        raise ConfigError(f"[study] fit_levels = {fit!r}: must be an integer in [2, {len(study['values'])}]")
+    return study
+
+
+def _base_path(study: dict, path: Path) -> Path:
+    base = Path(study["base"])
+    for cand in (path.parent / base, ROOT / base):
+        if cand.is_file():
+            return cand
+    raise ConfigError(f"[study] base = {study['base']!r}: no such config (looked beside the study and in {ROOT})")
+
+
+def _info(summary: dict, key: str):
+    node = summary.get("solver_info", {})
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return math.nan
+        node = node[part]
+    return float(node)
+
+
+def _errors(run, ref, names):
+    out = {}
+    for name in names:
+        e = _align(run.history["t"], ref.history["t"], ref.history[name])
+        a = run.history[name]
+        ok = np.isfinite(a) & np.isfinite(e)
+        diff = np.abs(a[ok] - e[ok])
+        scale = np.max(np.abs(e[ok])) if ok.any() else math.nan
+        out[name] = float(diff.max() / scale) if ok.any() else math.nan
+        nz = np.abs(e[ok]) > 0
+        out[f"{name}_pointwise"] = float(np.max(diff[nz] / np.abs(e[ok][nz]))) if nz.any() else math.nan
+    return out
+
+
+def run_study(path: str | Path, out: Path | None = None, quiet: bool = False) -> dict:
+    path = Path(path)
+    study = _load_study(path)
+    name = study.get("name", path.stem)
+    out = Path(out) if out else path.parent / name
+    base_file = _base_path(study, path)
+    base_raw = tomllib.loads(base_file.read_text())
+    base_raw = apply_overrides(base_raw, list(study.get("set", [])))
+    names = list(study.get("observables", ["uy_max", "slope_at_0.01", "slope_at_1"]))
+    keys = study["vary"] if isinstance(study["vary"], list) else [study["vary"]]
+    levels = []
+    for v in study["values"]:  # validate every level before running any
+        vs = v if isinstance(v, list) else [v]
+        if len(vs) != len(keys):
+            raise ConfigError(f"[study] values entry {v!r}: needs one value per key of vary {keys}")
+        sets = [f"{k}={x!r}" if not isinstance(x, str) else f"{k}={x}" for k, x in zip(keys, vs)]
+        cfg = parse_config(apply_overrides(base_raw, sets), str(base_file))
+        levels.append((vs[0], cfg))
+    scratch = ROOT / "out" / "converge" / name
+    runs, walls = [], []
+    for i, (v, cfg) in enumerate(levels):
+        t0 = time.perf_counter()
+        run_single(cfg, scratch / f"level{i}", force=True, progress=not quiet)
+        walls.append(time.perf_counter() - t0)
+        runs.append(load_run(scratch / f"level{i}"))
+        if not quiet:
+            print(f"converge {name}: {', '.join(keys)} = {v} done in {walls[-1]:.1f} s", flush=True)
+    if study.get("against", "exact") == "exact":
+        ref_cfg = levels[-1][1].replace(solver="fourier", sections={})
+        run_single(ref_cfg, scratch / "exact", force=True, progress=False)
+        ref = load_run(scratch / "exact")
+        compared = list(zip([lv[0] for lv in levels], runs, walls))
+    else:
+        ref = runs[-1]
+        compared = list(zip([lv[0] for lv in levels][:-1], runs[:-1], walls[:-1]))
+    hvals = [1.0 / float(v) if study.get("h", "value") == "inverse" else float(v) for v, _, _ in compared]
+    x_axis = study.get("x_axis", "h")
+    rows = []
+    for (v, run, wall), h in zip(compared, hvals):
+        row = {"value": v, "h": h, "x": h if x_axis == "h" else _info(run.summary, x_axis), "wall_s": wall}
+        row.update(_errors(run, ref, names))
+        rows.append(row)
+    fit = int(study.get("fit_levels", 3))
+    fit = min(fit, len(rows))
+    orders = {n: observed_order([r["h"] for r in rows], [r[n] for r in rows], fit) for n in names}
+    result = {"study": name, "vary": ", ".join(keys), "against": study.get("against", "exact"),
+              "x_axis": x_axis, "fit_levels": fit, "observed_order": orders,
+              "expected_order": study.get("expected_order"), "levels": rows}
+    out.mkdir(parents=True, exist_ok=True)
+    cols = ["value", "h", "x", "wall_s"] + [c for n in names for c in (n, f"{n}_pointwise")]
+    atomic_write_text(out / "errors.csv", "\n".join(
+        [",".join(cols)] + [",".join(repr(r[c]) if isinstance(r[c], float) else str(r[c]) for c in cols)
+                            for r in rows]) + "\n")
+    write_json(out / "orders.json", result)
+    _plot(result, names, out / f"{name}.png")
+    return result
+
+
+def _plot(result: dict, names, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = result["levels"]
+    fig, ax = plt.subplots(figsize=(5.4, 4.0))
+    x = np.array([r["x"] for r in rows], float)
+    for n in names:
+        e = np.array([r[n] for r in rows], float)
+        ax.loglog(x, e, "o-", label=f"{n}: order {result['observed_order'][n]:.2f}")
+    ax.set_xlabel(result["x_axis"] if result["x_axis"] != "h" else result["vary"])
+    ax.set_ylabel(f"relative error vs {result['against']}")
+    ax.set_title(f"{result['study']}: {result['vary']}", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+

@@ -1,0 +1,37 @@
+"""`ridge converge`: a refinement study reports the order the method has."""
+
+import json
+
+import pytest
+
+from ridge.cli import main
+from ridge.converge import observed_order
+
+
+def test_observed_order_fits_the_finest_levels():
+    h = [0.4, 0.2, 0.1, 0.05]
+    err = [1.0, 0.3, 0.01 * 4, 0.01]  # last three levels: exactly second order
+    assert observed_order(h, err, 3) == pytest.approx(2.0, rel=0.2)
+    assert observed_order(h, [1e-3, 2.5e-4, 6.25e-5, 1.5625e-5], 2) == pytest.approx(2.0, rel=1e-12)
+
+
+def test_time_refinement_study_of_the_recursion_is_second_order(tmp_path):
+    """The exact modes marched by the solvers' Zener recursion (order 2) against the exact
+    history: dolfiny's check, observed > expected − 0.1 over the finest three levels."""
+    study = tmp_path / "dt.toml"
+    study.write_text(
+        '[study]\nbase = "configs/growth.toml"\n'
+        'set = ["fourier.time=recursion", "time.t_end=1", "output.snapshots=[0.0]"]\n'
+        'vary = "time.steps_per_block"\nvalues = [8, 16, 32, 64]\nh = "inverse"\n'
+        'expected_order = 2.0\n')
+    assert main(["converge", str(study), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    result = json.loads((tmp_path / "o" / "orders.json").read_text())
+    assert result["observed_order"]["uy_max"] > 2.0 - 0.1
+    assert (tmp_path / "o" / "dt.png").exists() and (tmp_path / "o" / "errors.csv").exists()
+
+
+def test_bad_study_is_exit_2(tmp_path, capsys):
+    study = tmp_path / "bad.toml"
+    study.write_text('[study]\nbase = "configs/growth.toml"\nvary = "time.steps_per_block"\nvalues = [8]\n')
+    assert main(["converge", str(study)]) == 2
+    assert "values" in capsys.readouterr().err

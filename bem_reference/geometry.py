@@ -15,7 +15,9 @@ Element choice (documented in the issue note and tested):
   displacements and tractions for smooth data (measured in ``tests/test_bem.py``).
 
 Layout (the paper's, Chan 2022 §2.1): ``ends`` elements of equal length on each clamped end,
-``base`` on the bonded base, ``top`` on the free top (even, symmetric about ``x = 0``) with
+``base`` on the bonded base (or, with ``base_min_spacing > 0``, graded like the top: the base
+traction under the ridge varies on the scale ``H``, and evenly spaced base markers carry half of
+the paper layout's error), ``top`` on the free top (even, symmetric about ``x = 0``) with
 lengths ``d q^k``, ``k = 0 … top/2 − 1`` on each half, ``d`` = ``min_spacing`` (the distance between
 the two central markers) and ``q`` solved so the half reaches ``L/2``.
 
@@ -87,8 +89,9 @@ def graded_half(half: float, n: int, d: float) -> np.ndarray:
 
 
 def rectangle(x0: float, x1: float, y0: float, y1: float, top_nodes: np.ndarray,
-              n_ends: int, n_base: int) -> Boundary:
-    """Elements of the rectangle ``[x0, x1] × [y0, y1]``; the top uses the given nodes."""
+              n_ends: int, n_base: int, base_nodes: np.ndarray | None = None) -> Boundary:
+    """Elements of the rectangle ``[x0, x1] × [y0, y1]``; the top uses the given nodes, the base
+    ``base_nodes`` if given (else ``n_base`` equal elements)."""
     A, B, nrm, side = [], [], [], []
 
     def add(p, q_, normal, s):
@@ -97,7 +100,8 @@ def rectangle(x0: float, x1: float, y0: float, y1: float, top_nodes: np.ndarray,
         nrm.append(np.broadcast_to(normal, p.shape))
         side.append(np.full(len(p), SIDES.index(s)))
 
-    xb = np.linspace(x0, x1, n_base + 1)
+    xb = np.linspace(x0, x1, n_base + 1) if base_nodes is None else np.asarray(base_nodes, float)
+    n_base = len(xb) - 1
     add(np.c_[xb[:-1], np.full(n_base, y0)], np.c_[xb[1:], np.full(n_base, y0)], (0.0, -1.0), "base")
     ye = np.linspace(y0, y1, n_ends + 1)
     add(np.c_[np.full(n_ends, x1), ye[:-1]], np.c_[np.full(n_ends, x1), ye[1:]], (1.0, 0.0), "right")
@@ -110,8 +114,16 @@ def rectangle(x0: float, x1: float, y0: float, y1: float, top_nodes: np.ndarray,
 
 
 def top_nodes(L: float, n_top: int, d: float) -> np.ndarray:
+    """Nodes of ``n_top`` (even) elements on ``[−L/2, L/2]``, symmetric, graded from ``d`` at 0."""
     right = graded_half(0.5 * L, n_top // 2, d)
     return np.concatenate([-right[::-1], right[1:]])
+
+
+def base_nodes(L: float, options) -> np.ndarray | None:
+    """Graded base nodes when ``base_min_spacing > 0``, else None (evenly spaced)."""
+    if options.base_min_spacing <= 0:
+        return None
+    return top_nodes(L, options.base, options.base_min_spacing)
 
 
 def check_layout(options, m: float, L: float) -> None:
@@ -126,6 +138,10 @@ def check_layout(options, m: float, L: float) -> None:
         raise ConfigError(f"[bem] top = {options.top}: {n} markers per half at min_spacing = "
                           f"{d:g} overfill L/2 = {half:g}; need min_spacing < L/top = "
                           f"{half / n:g}")
+    if options.base_min_spacing > 0 and options.base // 2 * options.base_min_spacing >= half:
+        raise ConfigError(f"[bem] base_min_spacing = {options.base_min_spacing:g}: "
+                          f"{options.base // 2} markers per half overfill L/2 = {half:g}; must be "
+                          f"in (0, L/base) = (0, {half / (options.base // 2):g})")
     nodes = graded_half(half, n, d)
     k = int(np.searchsorted(nodes, m))  # element containing x = m (the load's edge)
     h = nodes[min(k, n)] - nodes[min(k, n) - 1]
@@ -138,4 +154,4 @@ def check_layout(options, m: float, L: float) -> None:
 def build_boundary(options, L: float) -> Boundary:
     """The layer's boundary with the ``[bem]`` marker layout (``H = 1``)."""
     return rectangle(-0.5 * L, 0.5 * L, -1.0, 0.0, top_nodes(L, options.top, options.min_spacing),
-                     options.ends, options.base)
+                     options.ends, options.base, base_nodes(L, options))

@@ -33,6 +33,10 @@ class BemOptions:
                        "even", range=Range(2, 100000))
     min_spacing: float = setting(1e-6, "smallest marker spacing on the top (at x = 0), units of H",
                                  range=POSITIVE)
+    base_min_spacing: float = setting(0.0, "0: evenly spaced base markers (the paper's); > 0: "
+                                      "base spacing growing exponentially from this value under "
+                                      "the contact point (base must then be even)",
+                                      range=Range(0.0, math.inf))
     method: str = setting("recursion", "Zener time marching: recursion (O(1) memory per step) | "
                           "history (the paper's sum over all past steps, O(n^2))",
                           choices=METHODS)
@@ -45,5 +49,8 @@ class BemOptions:
         if self.top % 2:
             raise ConfigError(f"[bem] top = {self.top}: must be even (markers symmetric about "
                               f"the contact point x = 0), in [2, 100000]")
+        if self.base_min_spacing > 0 and self.base % 2:
+            raise ConfigError(f"[bem] base = {self.base}: must be even when base_min_spacing > 0 "
+                              f"(markers symmetric about x = 0), in [2, 100000]")
         if not math.isfinite(self.min_spacing):
             raise ConfigError(f"[bem] min_spacing = {self.min_spacing}: must be in (0, inf)")

@@ -92,7 +92,8 @@ class BemSolver:
         t0 = time.perf_counter()
         self.nodes = top_nodes(p.L, opts.top, opts.min_spacing)
         layout = (f"ends = {opts.ends}, base = {opts.base}, top = {opts.top}, min_spacing = "
-                  f"{opts.min_spacing:g} (L = {p.L:g})")
+                  f"{opts.min_spacing:g}, base_min_spacing = {opts.base_min_spacing:g} "
+                  f"(L = {p.L:g})")
         try:
             self.system = _system(opts, p.L, layout)
         except np.linalg.LinAlgError as exc:

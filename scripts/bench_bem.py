@@ -9,7 +9,8 @@
    max over all steps of |u_y,max/exact − 1| and |slope(1e-2)/exact − 1|, wall time
    (solver creation + run, in process; best and median of ``--repeat`` runs).
 2. Static at G = 1: u_y,max error against the exact Fourier solution for growing marker
-   counts, until 1e-5 relative is met.
+   counts, until 1e-5 relative is met: with the paper's evenly spaced base, and with the base
+   graded like the top (``base_min_spacing = 0.02``).
 3. Recursion against the paper's history sum at 1000 (and 3000) steps of equal size: time
    of the marching (assembly excluded) and the largest difference of the answers.
 
@@ -29,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bem_reference import solver as bem_solver  # noqa: E402
 from bem_reference.solver import create  # noqa: E402
 from exact.solver import FourierLayer  # noqa: E402
 from ridge.config import load_config  # noqa: E402
@@ -45,6 +47,7 @@ def run(overrides, x=None):
     if x is None:
         x = surface_grid(p.L, p.m, cfg.output.probes, cfg.output.points_per_decade)
     grid = None if cfg.case.value == "static" else TimeGrid.build(cfg.time, cfg.output.snapshots)
+    bem_solver._system.cache_clear()  # time the assembly every time
     t0 = time.perf_counter()
     solver = create(cfg, x, grid)
     out = list(solver.run())
@@ -83,28 +86,37 @@ def growth(repeat: int):
 
 def static_counts(quick: bool):
     print("\n## 2. Static, G = 1: marker counts for 1e-5 relative in uy_max")
-    levels = [(50, 200, 400, 1e-6), (50, 200, 400, 1e-5), (50, 400, 800, 1e-5),
-              (50, 800, 1600, 1e-5), (50, 900, 1800, 1e-5)]
+    even = [(50, 200, 400, 1e-6, 0.0), (50, 200, 400, 1e-5, 0.0), (50, 400, 800, 1e-5, 0.0),
+            (50, 800, 1600, 1e-5, 0.0), (50, 900, 1800, 1e-5, 0.0)]
+    graded = [(50, 200, 400, 1e-5, 0.02), (50, 200, 800, 1e-5, 0.02),
+              (50, 200, 1600, 1e-5, 0.02), (50, 200, 1800, 1e-5, 0.02)]
     if quick:
-        levels = levels[:3]
-    print("| ends | base | top | min_spacing | uy_max rel. error | slope(1e-2) rel. error | wall |")
-    print("|---|---|---|---|---|---|---|")
-    found = None
+        even, graded = even[:3], graded[:2]
+    print("| ends | base | top | min_spacing | base_min_spacing | uy_max rel. error | "
+          "slope(1e-2) rel. error | wall |")
+    print("|---|---|---|---|---|---|---|---|")
     x = np.array([0.0, 1e-2])
-    for ends, base, top, d in levels:
-        cfg, solver, out, wall = run(['case="static"', "material.G=1.0", f"bem.ends={ends}",
-                                      f"bem.base={base}", f"bem.top={top}",
-                                      f"bem.min_spacing={d}"], x)
-        p = out[0][1]
-        ex = FourierLayer(cfg.params).fields("static", np.array([math.inf]), x)
-        e_u = abs(p.uy[0] / ex["uy"][0, 0] - 1)
-        e_s = abs(p.slope[1] / ex["slope"][0, 1] - 1)
-        print(f"| {ends} | {base} | {top} | {d:g} | {e_u:.2e} | {e_s:.2e} | {wall:.1f} s |")
-        if e_u <= 1e-5 and found is None:
-            found = (ends, base, top, d)
-            break
-    print(f"first layout within 1e-5: {found}")
+    found = []
+    for levels in (even, graded):
+        for lvl in levels:
+            e_u = _static_row(*lvl, x)
+            if e_u <= 1e-5:
+                found.append(lvl)
+                break
+    print(f"first layouts within 1e-5 (evenly spaced base; graded base): {found}")
     return found
+
+
+def _static_row(ends, base, top, d, db, x):
+    cfg, solver, out, wall = run(['case="static"', "material.G=1.0", f"bem.ends={ends}",
+                                  f"bem.base={base}", f"bem.top={top}",
+                                  f"bem.min_spacing={d}", f"bem.base_min_spacing={db}"], x)
+    p = out[0][1]
+    ex = FourierLayer(cfg.params).fields("static", np.array([math.inf]), x)
+    e_u = abs(p.uy[0] / ex["uy"][0, 0] - 1)
+    e_s = abs(p.slope[1] / ex["slope"][0, 1] - 1)
+    print(f"| {ends} | {base} | {top} | {d:g} | {db:g} | {e_u:.2e} | {e_s:.2e} | {wall:.1f} s |")
+    return e_u
 
 
 def history_vs_recursion(steps_list=(1000, 3000)):

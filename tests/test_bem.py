@@ -276,3 +276,16 @@ def test_graded_half_reaches_the_end_with_the_paper_ratio():
     assert nodes[-1] == 25.0 and ell[0] == pytest.approx(1e-6, rel=1e-12)
     assert np.allclose(ell[1:] / ell[:-1], ell[1] / ell[0], rtol=1e-9)
     assert 1.07 < ell[1] / ell[0] < 1.08
+
+
+def test_graded_base_is_symmetric_and_validated():
+    opts = BemOptions(base=40, base_min_spacing=0.05)
+    bd = build_boundary(opts, 50.0)
+    xb = np.sort(np.r_[bd.A[bd.on("base"), 0], 25.0])
+    assert np.allclose(xb, -xb[::-1], atol=1e-12) and np.diff(xb).min() == pytest.approx(0.05)
+    with pytest.raises(ConfigError, match=r"\[bem\] base = 41: must be even"):
+        _config("static", "bem.base=41", "bem.base_min_spacing=0.05")
+    x = np.array([0.0, 1e-2])
+    res = [_run(_config("static", *SMALL, "bem.base_min_spacing=0.05", f"bem.symmetry={s}"),
+                x)[2][0][1].uy for s in ("true", "false")]
+    assert np.allclose(res[0], res[1], rtol=1e-9, atol=0)

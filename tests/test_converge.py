@@ -10,8 +10,9 @@ from ridge.converge import observed_order
 
 def test_observed_order_fits_the_finest_levels():
     h = [0.4, 0.2, 0.1, 0.05]
-    err = [1.0, 0.3, 0.01 * 4, 0.01]  # last three levels: exactly second order
-    assert observed_order(h, err, 3) == pytest.approx(2.0, rel=0.2)
+    err = [1.0, 0.16, 0.04, 0.01]  # a pre-asymptotic first level, then exactly second order
+    assert observed_order(h, err, 3) == pytest.approx(2.0, rel=1e-12)
+    assert observed_order(h, err, 4) > 2.0 + 0.1  # fitting the coarse level too biases it
     assert observed_order(h, [1e-3, 2.5e-4, 6.25e-5, 1.5625e-5], 2) == pytest.approx(2.0, rel=1e-12)
 
 

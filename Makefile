@@ -38,6 +38,10 @@ test-all: setup
 paper: setup
 	$(PY) scripts/paper.py --out results --runs $(OUT)/paper-runs
 
+## make bench: timings, FEM breakdown, BEM recursion vs history sum, accuracy-cost curves
+bench: setup
+	$(PY) scripts/bench.py
+
 ## make converge: the refinement studies of results/convergence/*.toml (several minutes)
 converge: setup
 	$(RIDGE) converge results/convergence/*.toml

@@ -18,7 +18,9 @@ receive their part of the mesh from dolfinx's distributor.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import json
 import math
 import os
@@ -55,7 +57,7 @@ def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False)
     h_min, rate, h_max = options.h_min, options.rate, options.h_max
     initialized = gmsh.isInitialized()
     if not initialized:
-        gmsh.initialize(["-noenv"] if hasattr(gmsh, "isInitialized") else [])
+        gmsh.initialize(readConfigFiles=False)
     try:
         gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
         gmsh.option.setNumber("General.Verbosity", 2 if verbose else 0)
@@ -132,10 +134,11 @@ def export_xdmf(msh: Path) -> Path:
     """Write the triangles of ``msh`` with their physical tags to ``.xdmf`` (meshio)."""
     import meshio
 
-    m = meshio.read(msh)
-    tri = m.get_cells_type("triangle")
     out = msh.with_suffix(".xdmf")
-    meshio.write(out, meshio.Mesh(points=m.points[:, :2], cells=[("triangle", tri)]))
+    with contextlib.redirect_stdout(io.StringIO()):  # meshio's msh reader prints a blank line
+        m = meshio.read(msh)
+        tri = m.get_cells_type("triangle")
+        meshio.write(out, meshio.Mesh(points=m.points[:, :2], cells=[("triangle", tri)]))
     return out
 
 
@@ -179,7 +182,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
         if init:
             gmsh.initialize()
         gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("layer-from-file")
+        gmsh.model.add("layer-from-file")  # physical names are read from the file here
         gmsh.merge(str(path))
         groups = {gmsh.model.getPhysicalName(d, t): t for d, t in gmsh.model.getPhysicalGroups()}
         mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)

@@ -289,3 +289,23 @@ def test_graded_base_is_symmetric_and_validated():
     res = [_run(_config("static", *SMALL, "bem.base_min_spacing=0.05", f"bem.symmetry={s}"),
                 x)[2][0][1].uy for s in ("true", "false")]
     assert np.allclose(res[0], res[1], rtol=1e-9, atol=0)
+
+
+def test_ridge_run_with_the_bem_solver(tmp_path):
+    """`solver = "bem"` through `ridge run`: the same files as the other solvers, the marker
+    layout in summary.json, the 0+ row equal to the elastic solve of modulus G + G1."""
+    import csv
+    import json
+    out = tmp_path / "run"
+    args = ["run", str(tmp_path / "c.toml"), "--out", str(out), "--quiet"]
+    (tmp_path / "c.toml").write_text('solver = "bem"\ncase = "growth"\n[time]\nt_end = 0.01\n'
+                                     '[output]\nsnapshots = [0.0, 0.01]\n[bem]\nends = 10\n'
+                                     'base = 40\ntop = 180\nmin_spacing = 5e-6\n')
+    assert main(args) == 0
+    assert {p.name for p in out.iterdir()} >= {"history.csv", "profiles.csv", "summary.json"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["solver_info"]["markers"]["top"] == 180
+    with open(out / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    hard = _run(_config("static", *SMALL, "material.G=100.1"), np.array([0.0]))[2][0][1].uy[0]
+    assert float(rows[0]["uy_max"]) == pytest.approx(hard, rel=1e-9)

@@ -86,8 +86,14 @@ class FourierSolver:
         self.info = {"method": "exact Fourier solution of the infinitely long layer (Filon quadrature)",
                      "modes": self.layer.rule.size, "time": opts.time}
 
-    def run(self) -> Iterator[tuple[float, Profile]]:
+    def state(self) -> dict:
+        """Nothing to carry: every time is computed from the closed form (or the recursion)."""
+        return {}
+
+    def run(self, start: dict | None = None) -> Iterator[tuple[float, Profile]]:
+        """All times at once; after ``start`` (a checkpoint) only the steps past ``start["step"]``."""
         t0 = _time.perf_counter()
+        first = 0 if start is None else int(start["step"]) + 1
         case = self.config.case
         if case is Case.STATIC:
             times = np.array([math.inf])
@@ -96,6 +102,8 @@ class FourierSolver:
         f = self.layer.fields(case, times, self.x, self.grid)
         self.info["solve_seconds"] = _time.perf_counter() - t0
         for i, t in enumerate(times):
+            if i < first:
+                continue
             yield float(t), Profile(self.x, f["ux"][i], f["uy"][i], f["slope"][i], f["dux"][i])
 
 

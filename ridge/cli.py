@@ -1,6 +1,6 @@
 """The ``ridge`` command.
 
-    ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet]
+    ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet] [--resume]
     ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
     ridge converge STUDY.toml [...] [--out DIR]
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -55,7 +56,8 @@ def cmd_run(args) -> int:
     config = load_config(args.config, args.set or [])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        summaries = run(config, Path(args.out), force=args.force, progress=not args.quiet)
+        summaries = run(config, Path(args.out), force=args.force, progress=not args.quiet,
+                        resume=args.resume)
     if not args.quiet:
         if config.sweep:
             _say(f"ridge: wrote {len(summaries)} runs under {args.out}/ and {args.out}/sweep.csv")
@@ -111,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config value, e.g. --set material.G=0.5 --set solver=fem")
     p.add_argument("--force", action="store_true", help="write into a non-empty output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("--resume", action="store_true",
+                   help="continue a killed run in --out from its last checkpoint")
     p.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="align several runs and report their differences")
@@ -130,7 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv=None) -> int:
+    signal.signal(signal.SIGTERM, _terminate)  # SIGTERM stops like Ctrl-C: .part files kept
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -144,8 +153,17 @@ def main(argv=None) -> int:
         mpi.abort_all(1)
         return 1
     except KeyboardInterrupt:
-        _say("ridge: interrupted (partial history kept as history.csv.part)", err=True)
+        _say("ridge: interrupted; finished steps kept in history.csv.part, continue with --resume",
+             err=True)
+        mpi.abort_all(130)
         return 130
+    except Exception as exc:  # an unexpected failure: under MPI end every rank, not just this one
+        if mpi.size() > 1:
+            import traceback
+            traceback.print_exc()
+            print(f"ridge: error on rank {mpi.rank()}: {exc}", file=sys.stderr, flush=True)
+            mpi.abort_all(1)
+        raise
 
 
 if __name__ == "__main__":

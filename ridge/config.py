@@ -63,6 +63,8 @@ class OutputSettings:
     late_rate_from: float = setting(2.0, "start of the window fitting the late-time decay rate",
                                     range=Range(0.0, math.inf))
     fields: bool = setting(True, "write ParaView fields at the snapshots (solvers that have them)")
+    checkpoint_every: int = setting(50, "steps between checkpoints of the solver state (0: none)",
+                                    range=Range(0, 10**9))
 
 
 def _load_class(spec: str):

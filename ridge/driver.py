@@ -11,7 +11,9 @@ so bad input leaves no output folder behind.
 from __future__ import annotations
 
 import itertools
+import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import numpy as np
 
 from . import mpi
 from .config import RunConfig
-from .observables import (OBSERVABLES, observe, late_time_rate, probe_column, rescaled_height,
+from .observables import (OBSERVABLES, Profile, observe, late_time_rate, probe_column, rescaled_height,
                           surface_grid)
 from .output import CsvStream, software_versions, write_json
 from .parameters import Case
@@ -63,7 +65,6 @@ def prepare_out_dir(out: Path, force: bool) -> None:
 
 
 def _writable(path: Path) -> bool:
-    import os
     return os.access(path, os.W_OK | os.X_OK)
 
 
@@ -74,9 +75,14 @@ def _make_dir(out: Path) -> None:
         mpi.comm().barrier()
 
 
-def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True) -> list[dict]:
+def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True,
+        resume: bool = False) -> list[dict]:
     """Run ``config`` (each point of its ``[sweep]``) into ``out``; return the summaries."""
     out = Path(out)
+    if resume:
+        if config.sweep:
+            raise ConfigError("--resume: not for a [sweep]; resume the unfinished point's folder")
+        return [run_single(config, out, progress=progress, resume=True)]
     prepare_out_dir(out, force)
     if not config.sweep:
         return [run_single(config, out, force=True, progress=progress)]
@@ -102,28 +108,98 @@ def _write_sweep_table(out: Path, keys, combos, summaries) -> None:
     table.close()
 
 
-def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool = True) -> dict:
-    """One case, one solver: write ``history.csv``, ``profiles.csv``, ``summary.json`` to ``out``."""
+RUN_FILE = "run.json"
+CHECKPOINT = "checkpoint.rank{rank}of{size}.npz"
+
+
+def _checkpoint_path(out: Path) -> Path:
+    return out / CHECKPOINT.format(rank=mpi.rank(), size=mpi.size())
+
+
+def _write_checkpoint(out: Path, step: int, t: float, profile, state: dict) -> None:
+    """Rank-local solver state after ``step`` (every rank writes its own file, atomically)."""
+    path = _checkpoint_path(out)
+    tmp = path.with_name(f".{path.name}.tmp.npz")
+    np.savez(tmp, _step=step, _t=t, _x=profile.x, _ux=profile.ux, _uy=profile.uy,
+             _slope=profile.slope, _dux=profile.dux, **state)
+    os.replace(tmp, path)
+
+
+def _fault_injection(step: int) -> None:
+    """``RIDGE_INJECT_FAULT=rank:step`` raises on that rank at that step (hardening tests)."""
+    spec = os.environ.get("RIDGE_INJECT_FAULT")
+    if spec:
+        rank, at = (int(v) for v in spec.split(":"))
+        if rank == mpi.rank() and at == step:
+            raise RuntimeError(f"injected fault on rank {rank} at step {step}")
+
+
+def _resume_point(config: RunConfig, out: Path, columns: list[str]):
+    """Where a killed run stopped: its rows up to the last checkpoint, and the checkpoint."""
+    run_file = out / RUN_FILE
+    if not run_file.is_file():
+        raise ConfigError(f"--resume: {out} holds no started run ({RUN_FILE} missing)")
+    if json.loads(run_file.read_text()).get("config") != json.loads(json.dumps(config.as_dict())):
+        raise ConfigError(f"--resume: the config differs from the one {out} was started with "
+                          f"(see {run_file})")
+    if (out / "history.csv").exists() and not (out / "history.csv.part").exists():
+        raise ConfigError(f"--resume: {out} holds a finished run; nothing to resume")
+    ckpt = _checkpoint_path(out)
+    if not ckpt.is_file() or not (out / "history.csv.part").is_file():
+        return None, []
+    data = dict(np.load(ckpt))
+    step = int(data.pop("_step"))
+    with open(out / "history.csv.part") as fh:
+        lines = fh.read().splitlines()
+    if lines[0].split(",") != columns or len(lines) - 1 < step + 1:
+        raise ConfigError(f"--resume: {out}/history.csv.part does not match its checkpoint")
+    rows = [dict(zip(columns, map(float, line.split(",")))) for line in lines[1:step + 2]]
+    return (step, data), rows
+
+
+def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool = True,
+               resume: bool = False) -> dict:
+    """One case, one solver: write ``history.csv``, ``profiles.csv``, ``summary.json`` to ``out``.
+
+    Time-dependent runs write a checkpoint every ``[output] checkpoint_every`` steps (when the
+    solver can give its state); ``resume=True`` continues a killed run from its last checkpoint
+    and ends with the same files as an uninterrupted run.
+    """
     out = Path(out)
-    prepare_out_dir(out, force)
+    if not resume:
+        prepare_out_dir(out, force)
     wall0 = time.perf_counter()
     x = sample_points(config)
     grid = time_grid(config)
     warnings = list(config.params.physics_warnings())
     fields_dir = out / "fields" if config.output.fields else None
+    columns = history_columns(config)
+    start, rows = _resume_point(config, out, columns) if resume else (None, [])
     solver = create_solver(config, x, grid, fields_dir)  # may reject its own settings
+    can_checkpoint = grid is not None and hasattr(solver, "state") and config.output.checkpoint_every > 0
 
     _make_dir(out)
+    if not resume:
+        write_json(out / RUN_FILE, {"config": config.as_dict(), "mpi_ranks": mpi.size()})
     probes = config.output.probes
     snaps = sorted(config.output.snapshots) if grid is not None else [math.inf]
-    columns = history_columns(config)
-    history = CsvStream(out / "history.csv", columns)
-    profiles = CsvStream(out / "profiles.csv", ["t", "x", "ux", "uy", "slope"])
+    t_done = rows[-1]["t"] if rows else -math.inf
+    history = CsvStream(out / "history.csv", columns, resume=bool(rows))
+    profiles = CsvStream(out / "profiles.csv", ["t", "x", "ux", "uy", "slope"], resume=bool(rows),
+                         keep=lambda line: float(line.split(",", 1)[0]) <= t_done)
+    if rows:
+        history.truncate(len(rows))
     bar = Progress(grid.t_end if grid else math.inf, f"{config.solver} {config.case}", progress)
-    rows, last, error = [], None, None
-    step = -1
+    last, error = None, None
+    if start is not None:
+        d = start[1]
+        last = Profile(d.pop("_x"), d.pop("_ux"), d.pop("_uy"), d.pop("_slope"), d.pop("_dux"))
+        d.pop("_t")
     try:
-        for step, (t, profile) in enumerate(solver.run()):
+        stream = solver.run(start={"step": start[0], **start[1]}) if start else solver.run()
+        step0 = start[0] + 1 if start else 0
+        for step, (t, profile) in enumerate(stream, start=step0):
+            _fault_injection(step)
             if not profile.finite():
                 raise SolverError("non-finite displacement", step=step, t=t)
             obs = observe(profile, probes)
@@ -135,13 +211,26 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
                                     for xi, a, b, c in zip(profile.x, profile.ux, profile.uy,
                                                            profile.slope))
             last = profile
+            if can_checkpoint and step > 0 and step % config.output.checkpoint_every == 0:
+                _write_checkpoint(out, step, t, profile, solver.state())
             bar.update(t)
     except SolverError as exc:
         error = exc
-    finally:
+    except BaseException:  # interrupted or crashed: keep the .part files and the checkpoint
         bar.close()
-        history.close()
-        profiles.close()
+        history.abandon()
+        profiles.abandon()
+        raise
+    bar.close()
+    history.close()
+    profiles.close()
+    if mpi.is_root():
+        for stale in out.glob("checkpoint.rank*.npz"):
+            stale.unlink()
+    if mpi.size() > 1:
+        mpi.comm().barrier()
+    if mpi.rank() != 0 and _checkpoint_path(out).exists():
+        _checkpoint_path(out).unlink()
 
     summary = {
         "status": "ok" if error is None else "failed",
@@ -155,6 +244,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         "samples": len(x),
         "steps": len(rows),
         "blocks": len(grid.blocks) if grid else 0,
+        "resumed_from_step": start[0] if start else None,
     }
     if error is not None:
         good = rows[-1]["t"] if rows else None

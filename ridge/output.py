@@ -80,16 +80,41 @@ def write_json(path: Path, obj) -> None:
 
 
 class CsvStream:
-    """A CSV written row by row to ``<path>.part`` (flushed), renamed to ``path`` by :meth:`close`."""
+    """A CSV written row by row to ``<path>.part`` (flushed), renamed to ``path`` by :meth:`close`.
 
-    def __init__(self, path: Path, columns: list[str]):
+    ``resume=True`` reopens an existing ``.part`` for appending, keeping the lines ``keep``
+    accepts (all by default; :meth:`truncate` keeps a number of rows instead).
+    """
+
+    def __init__(self, path: Path, columns: list[str], resume: bool = False, keep=None):
         self.path, self.columns = Path(path), list(columns)
         self.part = self.path.with_name(self.path.name + ".part")
         self._fh = None
-        if mpi.is_root():
+        if not mpi.is_root():
+            return
+        if resume and self.part.exists():
+            lines = self.part.read_text().splitlines()
+            body = [ln for ln in lines[1:] if keep is None or keep(ln)]
+            self._rewrite([lines[0], *body])
+            self._fh = open(self.part, "a")
+        else:
             self._fh = open(self.part, "w")
             self._fh.write(",".join(self.columns) + "\n")
             self._fh.flush()
+
+    def _rewrite(self, lines: list[str]) -> None:
+        tmp = self.part.with_name(self.part.name + ".tmp")
+        tmp.write_text("\n".join(lines) + "\n")
+        os.replace(tmp, self.part)
+
+    def truncate(self, rows: int) -> None:
+        """Keep the header and the first ``rows`` rows (the part a checkpoint covers)."""
+        if self._fh is None:
+            return
+        self._fh.close()
+        lines = self.part.read_text().splitlines()
+        self._rewrite(lines[: rows + 1])
+        self._fh = open(self.part, "a")
 
     def write(self, row: dict) -> None:
         if self._fh is not None:
@@ -103,10 +128,17 @@ class CsvStream:
             self._fh.flush()
 
     def close(self) -> None:
+        """Finish: rename the ``.part`` to the final name."""
         if self._fh is not None:
             self._fh.close()
             self._fh = None
             os.replace(self.part, self.path)
+
+    def abandon(self) -> None:
+        """Stop without finishing: the ``.part`` stays for ``--resume``."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
 
 
 VERSIONED = ("numpy", "scipy", "fenics-dolfinx", "fenics-ufl", "petsc4py", "mpi4py", "gmsh",

@@ -61,11 +61,17 @@ def prepare_out_dir(out: Path, force: bool) -> None:
     else:
         probe = next((a for a in out.absolute().parents if a.exists()), Path("/"))
     if not (probe.is_dir() and _writable(probe)):
-        raise ConfigError(f"--out {out}: {probe} is not writable")
+        raise ConfigError(f"--out {out}: {probe} is not a writable folder")
 
 
 def _writable(path: Path) -> bool:
-    return os.access(path, os.W_OK | os.X_OK)
+    """Try it (permission bits do not bind root): make and remove a hidden folder in ``path``."""
+    import tempfile
+    try:
+        os.rmdir(tempfile.mkdtemp(dir=path, prefix=".ridge-probe-"))
+        return True
+    except OSError:
+        return False
 
 
 def _make_dir(out: Path) -> None:

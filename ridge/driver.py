@@ -197,6 +197,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         history.truncate(len(rows))
     bar = Progress(grid.t_end if grid else math.inf, f"{config.solver} {config.case}", progress)
     last, error = None, None
+    validity = ValidityWatch(config)
     if start is not None:
         d = start[1]
         last = Profile(d.pop("_x"), d.pop("_ux"), d.pop("_uy"), d.pop("_slope"), d.pop("_dux"))
@@ -217,6 +218,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
                                     for xi, a, b, c in zip(profile.x, profile.ux, profile.uy,
                                                            profile.slope))
             last = profile
+            validity.see(t, profile)
             if can_checkpoint and step > 0 and step % config.output.checkpoint_every == 0:
                 _write_checkpoint(out, step, t, profile, solver.state())
             bar.update(t)
@@ -263,12 +265,57 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
     if error is None and grid is not None and rows:
         summary.update(_rescaled(config, rows, x))
     summary["solver_info"] = getattr(solver, "info", {})
-    summary["warnings"] = warnings + list(summary["solver_info"].get("warnings", []))
+    summary["warnings"] = warnings + list(summary["solver_info"].get("warnings", [])) + validity.warnings()
+    summary["validity"] = validity.as_dict()
     summary["wall_seconds"] = time.perf_counter() - wall0
     write_json(out / "summary.json", summary)
     if error is not None:
         raise error
     return summary
+
+
+class ValidityWatch:
+    """Physical-validity checks over a run, each reported once (FORMULATION §1's assumptions).
+
+    - small slopes: the curvature ``∂²u_y/∂x²`` and the Neumann balance assume ``|slope| ≪ 1``;
+      warn past ``SLOPE_LIMIT``;
+    - a long enough layer: the deformation within one thickness of the clamped ends, relative to
+      the ridge height, above ``END_LIMIT`` means the ends are felt.
+    """
+
+    SLOPE_LIMIT = 0.3
+    END_LIMIT = 1e-3
+
+    def __init__(self, config: RunConfig):
+        self.half = 0.5 * config.params.L
+        self.max_slope, self.at_slope = 0.0, None
+        self.end_ratio, self.at_end = 0.0, None
+
+    def see(self, t: float, profile: Profile) -> None:
+        s = float(np.max(np.abs(profile.slope)))
+        if s > self.max_slope:
+            self.max_slope, self.at_slope = s, t
+        near = (np.abs(profile.x) >= self.half - 1.0) & (np.abs(profile.x) < self.half)
+        h = abs(float(profile.uy[profile.at(0.0)]))
+        if near.any() and h > 0:
+            r = float(max(np.max(np.abs(profile.uy[near])), np.max(np.abs(profile.ux[near]))) / h)
+            if r > self.end_ratio:
+                self.end_ratio, self.at_end = r, t
+        self._t = t
+
+    def warnings(self) -> list[str]:
+        out = []
+        if self.max_slope > self.SLOPE_LIMIT:
+            out.append(f"surface slope reaches {self.max_slope:.3g} (t = {self.at_slope:g}) > "
+                       f"{self.SLOPE_LIMIT:g}: beyond the small-slope theory")
+        if self.end_ratio > self.END_LIMIT:
+            out.append(f"displacement within one thickness of the ends is {self.end_ratio:.2g} of "
+                       f"the ridge height (t = {self.at_end:g}) > {self.END_LIMIT:g}: the layer is "
+                       "too short for this deformation")
+        return out
+
+    def as_dict(self) -> dict:
+        return {"max_abs_slope": self.max_slope, "end_displacement_over_height": self.end_ratio}
 
 
 def _rescaled(config: RunConfig, rows: list[dict], x: np.ndarray) -> dict:

@@ -132,3 +132,18 @@ def test_console_script_exit_code(tmp_path):
                         "--set", "material.G=-1"], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip() == "ridge: error: [material] G = -1: must be in (0, inf)"
+
+
+def test_validity_warnings_short_layer_and_steep_slope(tmp_path):
+    """L = 6: the ridge's in-plane displacement at |x| ≥ 2 is ~0.7 of its height (far above the
+    1e-3 threshold); γ = 0.9 makes the Neumann slope 0.45 > 0.3. L = 50 at γ = 0.2: neither."""
+    short = tmp_path / "short"
+    assert main(["run", str(GROWTH), "--out", str(short), "--set", "case=static",
+                 "--set", "geometry.L=6", "--set", "load.gamma=0.9", "--quiet"]) == 0
+    s = json.loads((short / "summary.json").read_text())
+    assert any("too short" in w for w in s["warnings"])
+    assert any("beyond the small-slope theory" in w for w in s["warnings"])
+    assert s["validity"]["max_abs_slope"] == pytest.approx(0.45, rel=2e-3)
+    fine = tmp_path / "fine"
+    assert main(["run", str(GROWTH), "--out", str(fine), "--set", "case=static", "--quiet"]) == 0
+    assert json.loads((fine / "summary.json").read_text())["warnings"] == []

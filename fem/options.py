@@ -18,6 +18,12 @@ class FemOptions:
     factorisation: str = setting("cholesky", "MUMPS factorisation: 'cholesky' (LDLᵀ of the symmetric "
                                  "indefinite saddle-point matrix, half the work) or 'lu'",
                                  choices=("cholesky", "lu"))
+    block_start: str = setting("iterate", "first step of a block (order 2: its step ratio differs, "
+                               "so does its matrix): 'iterate' = GMRES preconditioned by the "
+                               "block's factorisation (one factorisation per block), "
+                               "'factorise' = its own factorisation", choices=("iterate", "factorise"))
+    block_start_rtol: float = setting(1e-12, "relative residual of the iterated block-start step",
+                                      range=Range(1e-15, 1e-6))
     mumps_ordering: str = setting("auto", "MUMPS ordering ICNTL(7)",
                                   choices=("auto", "amd", "amf", "scotch", "pord", "metis", "qamd"))
     slope: str = setting("quartic", "top derivatives: 'element' (of the P2 edge) or 'quartic' "

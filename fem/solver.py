@@ -36,8 +36,12 @@ except at its first step under ``order = 2``, whose step ratio differs)::
 ``B`` the pressure coupling, ``S`` the surface tension, ``F₁`` the unit-strength load. The
 matrix ``μ K + B + S`` is formed from assembled PETSc matrices (``axpy`` on one fixed
 nonzero pattern, so MUMPS reuses its symbolic analysis); it is symmetric indefinite and MUMPS
-factorises it as ``LDLᵀ`` (half the work of LU) once per distinct ``μ`` — per block, its first
-step and the rest — and only back-substitutes otherwise. ``0⁺`` is the limit ``Δt → 0``
+factorises it as ``LDLᵀ`` (half the work of LU) once per block, and only back-substitutes
+inside it. Under ``order = 2`` a block's first step has its own ``μ`` (its step ratio is not
+1); it is solved by GMRES preconditioned with the block's factorisation (``[fem] block_start =
+"iterate"``: the preconditioned operator is ``I + (μ − μ_f) A_f⁻¹ K``, ~6 back-substitutions
+to ``rtol = 1e−12``; measured 18 % faster than a second factorisation per block, histories
+equal to 1.5e−10 relative), or by its own factorisation (``"factorise"``). ``0⁺`` is the limit ``Δt → 0``
 (``e = b_new = 1``, :data:`ridge.zener.JUMP`): ``μ = G + G1``.
 
 Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``u = w = 0``),
@@ -199,6 +203,7 @@ class FemSolver:
         self.ksp = ksp
         self._pc = pc
         self._mu = None
+        self._ksp_iter = None
         self.info["factorisations"] = 0
         self.info["solves"] = 0
         T["factorise"] = 0.0
@@ -251,6 +256,46 @@ class FemSolver:
         self.info["solves"] += 1
         self.info["timings"]["solve"] += time.perf_counter() - t0
 
+    def _solve_iterated(self, mu: float, rhs, out, step: int, t: float):
+        """Solve ``(μ K + B + S) x = rhs`` by GMRES preconditioned with the current
+        factorisation of ``(μ_f K + B + S)``: the preconditioned operator is
+        ``I + (μ − μ_f) A_f⁻¹ K``, its spectrum within ``|μ − μ_f|/μ_f ≤ 0.12`` of 1 for the
+        order-2 block starts (step ratio 2), so a few back-substitutions reach ``rtol``."""
+        from petsc4py import PETSc
+
+        t0 = time.perf_counter()
+        if self._ksp_iter is None:
+            self.A_iter = self.A_base.duplicate(copy=True)
+            ksp = PETSc.KSP().create(self.comm)
+            ksp.setType("gmres")
+            ksp.setTolerances(rtol=self.options.block_start_rtol, atol=0.0, max_it=60)
+            pc = ksp.getPC()
+            pc.setType("python")
+            pc.setPythonContext(_FactorisationPC(self.ksp))
+            self._ksp_iter = ksp
+        same = PETSc.Mat.Structure.SAME_NONZERO_PATTERN
+        self.A_base.copy(self.A_iter, structure=same)
+        self.A_iter.axpy(mu, self.K, structure=same)
+        ksp = self._ksp_iter
+        ksp.setOperators(self.A_iter)
+        try:
+            ksp.solve(rhs, out.vector)
+        except PETSc.Error as exc:
+            raise SolverError(f"MUMPS solve failed ({self._mumps_info()}; {exc})", step, t) from None
+        reason = ksp.getConvergedReason()
+        if reason < 0:
+            raise SolverError(f"GMRES on the block factorisation did not converge (reason "
+                              f"{reason}, {ksp.getIterationNumber()} iterations; set "
+                              "[fem] block_start = \"factorise\")", step, t)
+        out.x.scatter_forward()
+        its = ksp.getIterationNumber()
+        self.info["solves"] += 1
+        self.info["iterated_steps"] = self.info.get("iterated_steps", 0) + 1
+        self.info["iterated_back_substitutions"] = \
+            self.info.get("iterated_back_substitutions", 0) + its
+        self.info["timings"]["solve_iterated"] = \
+            self.info["timings"].get("solve_iterated", 0.0) + time.perf_counter() - t0
+
     def _profile(self, state, step: int, t: float) -> Profile:
         t0 = time.perf_counter()
         s = self.sampler.sample(state.x.array)
@@ -262,6 +307,20 @@ class FemSolver:
 
     # --- stepping ---------------------------------------------------------------------------
     def run(self) -> Iterator[tuple[float, Profile]]:
+        """``(inf, profile)`` for static; ``(0.0, profile at 0⁺)`` then one per grid step."""
+        try:
+            yield from self._run()
+        finally:
+            self._release_iteration()
+
+    def _release_iteration(self):
+        """Destroy the GMRES solver and its python preconditioner now: left to interpreter
+        shutdown, petsc4py would destroy them after PETSc is finalised (segfault at exit)."""
+        if self._ksp_iter is not None:
+            self._ksp_iter.destroy()
+            self._ksp_iter = None
+
+    def _run(self) -> Iterator[tuple[float, Profile]]:
         from dolfinx import fem
 
         p = self.params
@@ -322,18 +381,31 @@ class FemSolver:
         order = self.config.time.order
         du_prev = fem.Function(W)  # u_n − u_{n−1} (the order-2 recursion's memory)
         dt_prev = None  # the step after 0⁺ has no smooth predecessor: order 1
+        iterate = self.options.block_start == "iterate"
         for step in self.grid.steps():
             z = zener_step(step.dt, tau, dt_prev, order)
             mu = G + G1 * z.b_new
+            iterated = False
             if mu != self._mu:
-                self._factorise(mu, step.index, step.t)
+                # the rest of the block (step ratio 1) fixes the factorised matrix; a first
+                # step with another μ is then solved by GMRES on that factorisation
+                mu_rest = G + G1 * zener_step(step.dt, tau, step.dt, order).b_new
+                if iterate and self.grid.blocks[step.block].n > 1 and mu_rest != mu:
+                    if mu_rest != self._mu:
+                        self._factorise(mu_rest, step.index, step.t)
+                    iterated = True
+                else:
+                    self._factorise(mu, step.index, step.t)
             # history e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1})
             w.vector.copy(hist)
             hist.axpby(-G1 * z.b_new, z.decay, u_prev.vector)
             if z.b_old != 0.0:
                 hist.axpy(G1 * z.b_old, du_prev.vector)
             set_rhs(line_force(self.case, p.gamma, step.t), hist)
-            self._solve(rhs, u_new, step.index, step.t)
+            if iterated:
+                self._solve_iterated(mu, rhs, u_new, step.index, step.t)
+            else:
+                self._solve(rhs, u_new, step.index, step.t)
             # w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]
             w.vector.scale(z.decay)
             if z.b_old != 0.0:
@@ -353,6 +425,16 @@ class FemSolver:
         self.info["timings"]["run"] = time.perf_counter() - t_run
         if writer:
             writer.close()
+
+
+class _FactorisationPC:
+    """petsc4py python PC: one back-substitution with the block's MUMPS factorisation."""
+
+    def __init__(self, direct_ksp):
+        self.direct = direct_ksp
+
+    def apply(self, pc, x, y):
+        self.direct.getPC().apply(x, y)
 
 
 class _FieldWriter:

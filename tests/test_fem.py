@@ -101,14 +101,28 @@ def test_growth_against_exact_at_several_times_coarse():
         assert e_uy[i] < 2e-3 and e_sl[i] < 2e-3, (t, e_uy[i], e_sl[i])
 
 
-def test_factorisations_per_block_and_back_substitutions_otherwise():
-    """One factorisation for 0⁺, then per block one for its first step (order 2: the step
-    ratio differs) and one for the rest; every other step is a back-substitution."""
-    cfg, x, hist, solver = run_fem(COARSE + ["time.t_end=0.01", "output.snapshots=[0.0]"])
+@pytest.mark.parametrize("block_start", ["iterate", "factorise"])
+def test_one_factorisation_per_block_and_back_substitutions_otherwise(block_start):
+    """One factorisation for 0⁺ and one per block; the block's first step (order 2: another
+    step ratio, another matrix) is iterated on it — or, with block_start = "factorise", gets
+    its own. Both give the same history to the GMRES tolerance."""
+    runs = {}
+    for mode in ("iterate", block_start):
+        cfg, x, hist, solver = run_fem(COARSE + ["time.t_end=0.01", "output.snapshots=[0.0]",
+                                                 f'fem.block_start="{mode}"'])
+        runs[mode] = np.array([p.uy for _, p in hist])
     grid = TimeGrid.build(cfg.time, [0.0])
+    info = solver.info
+    assert info["solves"] == grid.n_steps + 1
     n_two = sum(1 for b in grid.blocks if b.n > 1)
-    assert solver.info["solves"] == grid.n_steps + 1
-    assert solver.info["factorisations"] <= 1 + len(grid.blocks) + n_two
+    if block_start == "iterate":
+        assert info["factorisations"] == 1 + len(grid.blocks)
+        assert info["iterated_steps"] == n_two
+        assert info["iterated_back_substitutions"] <= 12 * n_two
+    else:
+        assert info["factorisations"] == 1 + len(grid.blocks) + n_two
+        diff = np.max(np.abs(runs["iterate"] - runs["factorise"]))
+        assert diff < 1e-10 * np.max(np.abs(runs["factorise"]))
 
 
 def test_decay_is_static_minus_growth_to_solver_precision(tmp_path):

@@ -22,8 +22,9 @@ of the time step, by the rows of the clamped collocation points: with ``K = S_tc
 
 so the hereditary state is the top-sized vector ``w = B u``. Each time step solves
 ``(a B + C) u = rhs`` with ``a = G + G1 β(Δt)``; one LU per block of constant step. With
-``symmetry`` the mirror symmetry (``u_y`` even, ``u_x`` odd in ``x``; the discretisation is
-mirror symmetric) restricts everything to the right half, a quarter of the matrix.
+``symmetry`` the mirror symmetry (``u_y`` even, ``u_x`` odd in ``x``, likewise the clamped
+tractions; the discretisation is mirror symmetric) restricts everything to the right half:
+a quarter of every matrix, an eighth of every factorisation.
 """
 
 from __future__ import annotations
@@ -92,6 +93,20 @@ def boundary_operators(bd: Boundary):
     return D, S, c
 
 
+def _mirror_pairs(bd: Boundary, elems: np.ndarray):
+    """Positions (into ``elems``) of the elements right of ``x = 0``, of their mirror images,
+    and of the elements centred on ``x = 0`` (their own images)."""
+    mid = bd.mid[elems]
+    tol = 1e-9 * np.abs(bd.mid).max()
+    reps = np.nonzero(mid[:, 0] > tol)[0]
+    selfs = np.nonzero(np.abs(mid[:, 0]) <= tol)[0]
+    d = np.hypot(mid[None, :, 0] + mid[reps, None, 0], mid[None, :, 1] - mid[reps, None, 1])
+    partners = np.argmin(d, axis=1)
+    if np.any(d[np.arange(len(reps)), partners] > tol) or 2 * len(reps) + len(selfs) != len(mid):
+        raise ValueError("the clamped-side markers are not mirror symmetric about x = 0")
+    return reps, partners, selfs
+
+
 def _rcond(lu_piv, anorm):
     lu, _ = lu_piv
     rc, info = sla.lapack.dgecon(lu, anorm, norm="1")
@@ -128,20 +143,33 @@ class LayerSystem:
             def fold(A):
                 return A
         self.R = keep
-        # operators at the collocation points needed: all clamped ones, the kept top ones
+        # clamped side: the same mirror symmetry (t_x odd, t_y even under x -> -x; a marker on
+        # x = 0 of an odd base carries t_x = 0 and only its y equation)
+        reps, partners, selfs = _mirror_pairs(bd, ic) if symmetry else (np.arange(len(ic)), None, [])
+        # operators at the collocation points needed: the kept clamped and top ones
         it_keep = it[keep[0::2] // 2]
-        row_el = np.concatenate([ic, it_keep])
+        row_el = np.concatenate([ic[reps], ic[selfs], it_keep]).astype(int)
         pts = bd.mid[row_el]
         D = double_layer(pts, bd)
         self.c = free_term(pts, bd, D)                      # ½δ at every midpoint
         for r, e in enumerate(row_el):                      # c acts on the element's own u
             D[2 * r:2 * r + 2, 2 * e:2 * e + 2] += self.c[2 * r:2 * r + 2]
         S = single_layer(pts, bd)
-        rc_, rt_ = np.arange(2 * len(ic)), 2 * len(ic) + np.arange(2 * len(it_keep))
+        nr, ns = len(reps), len(selfs)
+        rc_ = np.concatenate([np.arange(2 * nr), 2 * (nr + np.arange(ns)) + 1]).astype(int)
+        rt_ = 2 * (nr + ns) + np.arange(2 * len(it_keep))
         cols_t, cols_c = _interleave(it), _interleave(ic)
         Du = D[:, cols_t]                                   # columns: top u (x, y interleaved)
         Sy = S[:, 2 * it + 1]                               # columns: top t_y
-        Scc, Stc = S[np.ix_(rc_, cols_c)], S[np.ix_(rt_, cols_c)]
+        Sc = S[:, cols_c]
+        if symmetry:                                        # fold the clamped columns
+            folded = np.empty((len(Sc), 2 * nr + ns))
+            folded[:, 0:2 * nr:2] = Sc[:, 2 * reps] - Sc[:, 2 * partners]
+            folded[:, 1:2 * nr:2] = Sc[:, 2 * reps + 1] + Sc[:, 2 * partners + 1]
+            folded[:, 2 * nr:] = Sc[:, 2 * np.asarray(selfs, int) + 1]
+            Sc = folded
+        Scc, Stc = Sc[rc_], Sc[rt_]
+        self.n_clamped_unknowns = Scc.shape[0]
         lu = sla.lu_factor(Scc, check_finite=False)
         rc = _rcond(lu, np.abs(Scc).sum(axis=0).max())
         if not rc > rcond_min:

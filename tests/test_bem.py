@@ -219,11 +219,12 @@ def test_decay_equals_static_minus_growth():
                                rtol=0, atol=1e-9 * np.abs(getattr(s, f)).max())
 
 
-def test_symmetric_half_system_equals_full_system():
+@pytest.mark.parametrize("base", [40, 41])   # 41: a base marker on x = 0 is its own image
+def test_symmetric_half_system_equals_full_system(base):
     x = np.array([-0.3, 0.0, 1e-2, 0.5])
     res = []
     for sym in ("true", "false"):
-        cfg = _config("growth", *SMALL, f"bem.symmetry={sym}", "time.t_end=0.01",
+        cfg = _config("growth", *SMALL, f"bem.base={base}", f"bem.symmetry={sym}", "time.t_end=0.01",
                       "output.snapshots=[0.0]")
         _, _, out = _run(cfg, x)
         res.append(np.array([[p.uy, p.ux] for _, p in out]))

@@ -141,6 +141,20 @@ def history_vs_recursion(steps_list=(1000, 3000)):
         print(f"| {n} | {res['recursion'][1]:.2f} s | {res['history'][1]:.2f} s "
               f"({res['history'][2]:.2f} s) | {sp:.1f}x | {diff:.1e} |")
         rows.append((n, sp, diff))
+    # The Zener kernel is separable (spatial matrix x scalar of the lag), so the history sum
+    # above sums vectors: O(n N) per step. A history sum that applies a kernel matrix per lag
+    # (the paper's eq. 10 with time-domain kernels that are not separable, e.g. K finite)
+    # costs one N x N product per past step: estimated from the time of one such product.
+    B = solver.system.B
+    v = np.random.default_rng(0).standard_normal(B.shape[1])
+    t0 = time.perf_counter()
+    for _ in range(200):
+        B @ v
+    per = (time.perf_counter() - t0) / 200
+    for n, sp, _ in rows:
+        est = per * n * (n + 1) / 2
+        print(f"estimate, one {B.shape[0]}x{B.shape[1]} product per lag: {n} steps -> "
+              f"{est:.0f} s of history products ({per * 1e3:.3f} ms each)")
     return rows
 
 

@@ -239,10 +239,15 @@ def test_symmetric_half_system_equals_full_system(base):
     ("bem.top=41", "[bem] top = 41: must be even"),
     ('bem.method="trapezoid"', "[bem] method = 'trapezoid': must be one of recursion, history"),
 ])
-def test_bad_options_one_line(setting, fragment):
+def test_bad_options_one_line(setting, fragment, tmp_path, capsys):
     with pytest.raises(ConfigError) as exc:
         _config("static", setting)
     assert fragment in str(exc.value) and "\n" not in str(exc.value)
+    (tmp_path / "c.toml").write_text('solver = "bem"\ncase = "static"\n')
+    assert main(["run", str(tmp_path / "c.toml"), "--out", str(tmp_path / "o"), "--quiet",
+                 "--set", setting]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize("settings, fragment", [

@@ -177,3 +177,31 @@ def test_singular_matrix_is_a_solver_error(monkeypatch):
     s.K.zeroEntries()
     with pytest.raises(SolverError, match="MUMPS"):
         list(s.run())
+
+
+@pytest.mark.slow
+def test_paper_growth_case_meets_the_targets_at_every_step():
+    """Issue 3 target on the full run (t_end = 6, default settings): 1e-4 relative in u_y,max
+    and in the slope at 1e-2 at every one of the 488 states (measured 7.9e-5 and 2.9e-5)."""
+    cfg, x, hist, solver = run_fem([])
+    times, e_uy, e_sl = rel_errors(cfg, x, hist)
+    assert times[-1] == 6.0
+    assert e_uy.max() < 1e-4 and e_sl.max() < 1e-4, (e_uy.max(), e_sl.max())
+    assert solver.info["factorisations"] == 1 + len(TimeGrid.build(cfg.time,
+                                                                   cfg.output.snapshots).blocks)
+
+
+@pytest.mark.slow
+def test_mesh_convergence_at_the_instantaneous_modulus():
+    """The 0⁺ state (modulus G + G1 = 100.1, the hardest for the mesh) as a static solve on
+    the single-rate law: halving the rate divides the u_y,max error by 10–14 (measured 7.5e-4,
+    7.4e-5, 5.4e-6 at rate 0.4, 0.2, 0.1); the slope at 1e-2 reaches ~1e-5."""
+    errs = []
+    for rate in (0.4, 0.2, 0.1):
+        cfg, x, hist, _ = run_fem(['case="static"', "material.G=100.1", f"mesh.rate={rate}",
+                                   "mesh.tip_radius=0"])
+        _, e_uy, e_sl = rel_errors(cfg, x, hist)
+        errs.append((e_uy[0], e_sl[0]))
+    (u4, s4), (u2, s2), (u1, s1) = errs
+    assert u4 / u2 > 6 and u2 / u1 > 6, errs
+    assert u1 < 1e-5 and s1 < 2e-5 and s4 > s2, errs

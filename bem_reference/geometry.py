@@ -12,7 +12,12 @@ Element choice (documented in the issue note and tested):
   problem next to the corners or between the very unequal elements of the graded top, and the
   log-singular self-integral is exact.
 - Midpoint collocation of constant elements is second order: errors ``O(h²)`` in the
-  displacements and tractions for smooth data (measured in ``tests/test_bem.py``).
+  displacements and (away from the corners) the tractions for smooth data; measured on a
+  manufactured Stokeslet field, orders 1.89 and 1.97 (``tests/test_bem.py``). The trap that
+  remains: the traction of the element touching a corner carries an ``O(1)`` local error (2 %
+  of the largest traction on the Stokeslet test, not decreasing with ``h``, an ``O(h^½)`` L2
+  error), which does not spread to the displacements. In the ridge problem all four corners sit
+  at ``|x| = L/2 = 25``, where the fields are ``1e−4`` of their peak or less.
 
 Layout (the paper's, Chan 2022 §2.1): ``ends`` elements of equal length on each clamped end,
 ``base`` on the bonded base (or, with ``base_min_spacing > 0``, graded like the top: the base

@@ -1,7 +1,8 @@
 """2D incompressible Kelvin (Stokeslet) kernels and their exact integrals over straight elements.
 
 Boundary integral equation (Pozrikidis, *Boundary Integral and Singularity Methods for
-Linearized Viscous Flow*, CUP 1992, eqs 2.3.11–2.3.12 and §6.3 for 2D; elasticity with ``u`` for
+Linearized Viscous Flow*, CUP 1992, ch. 2: the 2D Stokeslet and its stress, the boundary
+integral equation and its principal-value form on the boundary; elasticity with ``u`` for
 velocity), for a material of shear modulus ``μ`` occupying Ω with **outward** normal ``n``::
 
     c_ij(x) u_j(x) + ∫_D T_ij(x, ξ) u_j(ξ) dl(ξ) = (1/μ) ∫_D U_ij(x, ξ) t_j(ξ) dl(ξ)
@@ -62,7 +63,8 @@ def stokeslet_stress(x, x0, g):
     """Stress ``σ_ik(x)`` of a point force ``g`` at ``x0`` (modulus-independent), (..., 2, 2).
 
     Displacement ``u_i = U_ij(x, x0) g_j / μ``; stress ``σ_ik = −(1/π) r_i r_k (r·g) / r⁴``,
-    ``r = x − x0`` (Pozrikidis 1992, eq. 2.2.9 in 2D)."""
+    ``r = x − x0`` (Pozrikidis 1992, ch. 2, 2D Stokeslet; checked here against ``kelvin_U`` by
+    the manufactured-solution test)."""
     r = np.asarray(x, float) - np.asarray(x0, float)
     r2 = np.sum(r * r, axis=-1)[..., None, None]
     rg = np.sum(r * np.asarray(g, float), axis=-1)[..., None, None]

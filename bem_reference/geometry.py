@@ -17,7 +17,8 @@ Element choice (documented in the issue note and tested):
   remains: the traction of the element touching a corner carries an ``O(1)`` local error (2 %
   of the largest traction on the Stokeslet test, not decreasing with ``h``, an ``O(h^½)`` L2
   error), which does not spread to the displacements. In the ridge problem all four corners sit
-  at ``|x| = L/2 = 25``, where the fields are ``1e−4`` of their peak or less.
+  at ``|x| = L/2 = 25``, where the exact fields are below ``1e−6`` of ``u_y,max`` for ``G ≥ 0.1``
+  (``1e−3`` at ``G = 0.01``, whose elastocapillary length ``1/G = 100`` exceeds ``L``).
 
 Layout (the paper's, Chan 2022 §2.1): ``ends`` elements of equal length on each clamped end,
 ``base`` on the bonded base (or, with ``base_min_spacing > 0``, graded like the top: the base

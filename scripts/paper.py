@@ -433,6 +433,10 @@ def main(argv=None) -> int:
         t1 = time.perf_counter()
         FIGURES[f](study, out / "paper", findings)
         print(f"paper: Fig {f} done in {time.perf_counter() - t1:.1f} s", flush=True)
+    if "fem" in study.solvers:  # the deformed tip, rendered from the FEM fields (own process)
+        import subprocess
+        subprocess.run([sys.executable, str(ROOT / "scripts" / "render_tip.py"), "--out",
+                        str(out / "render"), "--run", str(Path(args.runs) / "render-run")], check=True)
     agree = agreement(study)
     write_json(out / "paper" / "findings.json", {"findings": findings, "agreement": agree})
     print(report(study, findings, agree, out, time.perf_counter() - t0))

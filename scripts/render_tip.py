@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Render the deformed layer near the tip at a few times of the growth (pyvista, off-screen).
+
+    .venv/bin/python scripts/render_tip.py [--run DIR] [--out results/render]
+
+Runs the FEM on the paper's growth case with ParaView fields at the chosen times (or reads an
+existing run folder with ``fields/``), warps the P2 mesh by the displacement, magnified, and
+colours it by the magnitude of the Maxwell-arm stress |2h| (where the dashpot has not relaxed
+yet). Each panel shows the zoom window with a scale bar and the magnification.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+TIMES = (0.01, 0.1, 1.0, 6.0)
+WINDOW = 0.2        # half-width of the zoom window around the contact point, units of H
+MAGNIFY = 2.0
+
+
+def ensure_run(run_dir: Path) -> Path:
+    """The FEM run with fields, made by ``ridge run`` in a child process (VTK's OpenGL and
+    PETSc/MPI in one process have crashed the renderer here)."""
+    if (run_dir / "fields" / "u.pvd").exists():
+        return run_dir
+    import subprocess
+    ridge = Path(sys.executable).parent / "ridge"
+    subprocess.run([str(ridge), "run", str(ROOT / "configs" / "growth.toml"), "--out", str(run_dir),
+                    "--force", "--quiet", "--set", "solver=fem", "--set", "output.fields=true",
+                    "--set", f"output.snapshots={list(TIMES)}"], check=True)
+    return run_dir
+
+
+def read_series(pvd: Path) -> dict[float, Path]:
+    import xml.etree.ElementTree as ET
+    root = ET.parse(pvd).getroot()
+    return {float(d.get("timestep")): pvd.parent / d.get("file") for d in root.iter("DataSet")}
+
+
+def render(run_dir: Path, out: Path) -> Path:
+    import pyvista as pv
+    pv.OFF_SCREEN = True
+    u_files = read_series(run_dir / "fields" / "u.pvd")
+    h_files = read_series(run_dir / "fields" / "maxwell_stress.pvd")
+    times = [t for t in TIMES if any(abs(t - s) < 1e-9 for s in u_files)]
+    plotter = pv.Plotter(shape=(1, len(times)), off_screen=True, window_size=(440 * len(times), 460),
+                         border=False)
+    clim = None
+    meshes = []
+    for t in times:
+        key = min(u_files, key=lambda s: abs(s - t))
+        mesh = pv.read(u_files[key])
+        hm = pv.read(h_files[min(h_files, key=lambda s: abs(s - t))])
+        name = [n for n in mesh.array_names if not n.startswith("vtk")][0]
+        hname = [n for n in hm.array_names if not n.startswith("vtk")][0]
+        mesh = mesh.sample(hm)  # the DG1 Maxwell-arm stress at the P2 nodes, for colouring
+        for data in (mesh.point_data, mesh.cell_data):  # dolfinx's ghost markers hide cells
+            for ghost in [n for n in data.keys() if n.startswith("vtk")]:
+                data.remove(ghost)
+        u = np.asarray(mesh.point_data[name])
+        if u.shape[1] == 2:
+            u = np.column_stack([u, np.zeros(len(u))])
+        mesh.point_data["u3"] = u
+        h = np.asarray(mesh.point_data[hname]).reshape(len(u), -1)
+        mesh.point_data["|2h|"] = np.linalg.norm(h, axis=1)
+        warped = mesh.warp_by_vector("u3", factor=MAGNIFY)
+        window = warped.clip_box([-WINDOW, WINDOW, -1.5 * WINDOW, WINDOW, -1, 1], invert=False)  # keep the inside
+        meshes.append((t, window))
+        vals = window.point_data["|2h|"]
+        top = float(vals.max())
+        clim = (top * 1e-4, top) if clim is None else (max(clim[1], top) * 1e-4, max(clim[1], top))
+    for j, (t, window) in enumerate(meshes):
+        plotter.subplot(0, j)
+        plotter.add_mesh(window, scalars="|2h|", cmap="viridis", clim=clim, log_scale=True,
+                         show_edges=True, edge_color="white", line_width=0.2, edge_opacity=0.25,
+                         show_scalar_bar=(j == len(meshes) - 1),
+                         scalar_bar_args=dict(title="norm of 2h (γs/H)\n", n_labels=5, fmt="%.0e",
+                                              vertical=True, position_x=0.86, position_y=0.1,
+                                              width=0.1, height=0.75, title_font_size=14,
+                                              label_font_size=12))
+        flat = pv.Line((-WINDOW, 0.0, 0.01), (WINDOW, 0.0, 0.01))  # the undeformed surface
+        plotter.add_mesh(flat, color="black", line_width=1)
+        y_bar = -1.3 * WINDOW
+        bar = pv.Line((-0.9 * WINDOW, y_bar, 0.01), (-0.9 * WINDOW + 0.1, y_bar, 0.01))
+        plotter.add_mesh(bar, color="white", line_width=5)
+        plotter.add_point_labels([(-0.9 * WINDOW + 0.05, y_bar + 0.05 * WINDOW, 0.02)], ["0.1 H"],
+                                 text_color="white", font_size=14, shape=None, show_points=False,
+                                 always_visible=True)
+        plotter.add_text(f"t̃ = {t:g}   (displacement ×{MAGNIFY:g}; black line: flat surface)"
+                         + ("\ncolour: norm of the Maxwell-arm stress 2h" if j == 0 else ""),
+                         font_size=10, position="upper_left")
+        plotter.view_xy()
+        plotter.camera.parallel_projection = True
+        plotter.camera.focal_point = (0.0, -0.2 * WINDOW, 0.0)
+        plotter.camera.position = (0.0, -0.2 * WINDOW, 5.0)
+        plotter.camera.parallel_scale = 1.3 * WINDOW
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "ridge_tip.png"
+    tmp = out / ".ridge_tip.tmp.png"
+    plotter.screenshot(str(tmp))
+    plotter.close()
+    os.replace(tmp, path)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", default=str(ROOT / "out" / "render-run"))
+    ap.add_argument("--out", default=str(ROOT / "results" / "render"))
+    args = ap.parse_args(argv)
+    path = render(ensure_run(Path(args.run)), Path(args.out))
+    print(f"render: wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
+from scipy import sparse
 from scipy.interpolate import CubicSpline
 
 from ridge.observables import Profile
@@ -38,6 +39,13 @@ from .marching import march
 from .system import LayerSystem
 
 __all__ = ["create", "BemSolver", "TopInterpolant", "top_profile"]
+
+
+def _sparse(W: np.ndarray, rtol: float = 1e-17):
+    """The spline's weights decay by ``2 − √3`` per marker away from ``x``: drop those below
+    ``rtol`` of the row's largest (an error of at most ``~rtol × 400`` of the largest value)."""
+    big = np.abs(W).max(axis=1, keepdims=True)
+    return sparse.csr_matrix(np.where(np.abs(W) > rtol * big, W, 0.0))
 
 
 class TopInterpolant:
@@ -55,7 +63,12 @@ class TopInterpolant:
         self.deriv = spline(self.x, 1)
         if maps is not None:  # straight from the reduced unknowns: [value; deriv] @ E
             W = np.vstack([self.value, self.deriv])
-            self._Wx, self._Wy = W @ maps[0], W @ maps[1]
+            if maps == "full":
+                Wx = Wy = W
+            else:  # (right, mirror): u(right) = v, u_x(mirror) = −v_x, u_y(mirror) = v_y
+                right, mirror = maps
+                Wx, Wy = W[:, right] - W[:, mirror], W[:, right] + W[:, mirror]
+            self._Wx, self._Wy = _sparse(Wx), _sparse(Wy)
 
     def profile(self, ux: np.ndarray, uy: np.ndarray) -> Profile:
         return Profile(x=self.x, ux=self.value @ ux, uy=self.value @ uy,
@@ -98,7 +111,7 @@ class BemSolver:
             self.system = _system(opts, p.L, layout)
         except np.linalg.LinAlgError as exc:
             raise SolverError(str(exc)) from None
-        self.interp = TopInterpolant(self.nodes, self.x, self.system.top_maps())
+        self.interp = TopInterpolant(self.nodes, self.x, self.system.top_fold())
         ell = np.diff(self.nodes)
         half = ell[opts.top // 2:]
         warnings = []

@@ -201,16 +201,10 @@ class LayerSystem:
         """``F f̄``: the load's right-hand side (reduced)."""
         return self.F @ element_load(self.nodes, m, force)
 
-    def top_maps(self):
-        """``(Ex, Ey)``, (nt × n/2): ``u_x = Ex v[0::2]``, ``u_y = Ey v[1::2]`` at the top midpoints."""
-        half = self.n_unknowns // 2
-        Ex, Ey = np.zeros((self.nt, half)), np.zeros((self.nt, half))
-        if not self.symmetry:
-            return np.eye(self.nt), np.eye(self.nt)
-        j = np.arange(half)
-        Ex[self._right, j], Ex[self._mirror, j] = 1.0, -1.0
-        Ey[self._right, j], Ey[self._mirror, j] = 1.0, 1.0
-        return Ex, Ey
+    def top_fold(self):
+        """``"full"`` without symmetry, else ``(right, mirror)``: the top elements carrying the
+        half unknowns and their images (``u_x`` flips sign, ``u_y`` does not)."""
+        return (self._right, self._mirror) if self.symmetry else "full"
 
     def top_u(self, v: np.ndarray):
         """``(u_x, u_y)`` at the top midpoints (ascending x) from the reduced unknowns."""

@@ -130,12 +130,19 @@ def section_timing(overrides, repeat):
     for label, (best, med, T, info) in results.items():
         nf, ns = info["factorisations"], info["solves"]
         target = "3 s" if "growth" in label else "0.5 s"
+        ns -= info.get("iterated_steps", 0)
         print(fmt_row([label, f"{best:.2f}", f"{med:.2f}", f"{T['setup']:.2f}",
                        f"{T['factorise']:.2f} ({nf}, {1e3 * T['factorise'] / nf:.1f} ms)",
                        f"{T['solve']:.2f} ({ns}, {1e3 * T['solve'] / ns:.2f} ms)", target], w))
     _, _, T, info = results["growth t_end=6"]
-    per_step = (T["run"] - T["factorise"]) / info["solves"]
-    back = T["solve"] / info["solves"]
+    # steps inside a block: everything but the factorisations and the iterated block starts
+    n_iter = info.get("iterated_steps", 0)
+    per_step = (T["run"] - T["factorise"] - T.get("solve_iterated", 0.0)) / (info["solves"] - n_iter)
+    back = T["solve"] / (info["solves"] - n_iter)
+    if n_iter:
+        print(f"   block starts iterated on the block factorisation: {n_iter} steps, "
+              f"{info['iterated_back_substitutions']} back-substitutions, "
+              f"{T['solve_iterated']:.2f} s")
     print(f"   per step inside a block: {1e3 * per_step:.2f} ms = {per_step / back:.2f} x one "
           f"back-substitution ({1e3 * back:.2f} ms; sampling {1e3 * T['sample'] / info['solves']:.2f} ms)")
     print("   (in-process: dolfinx/ufl/petsc4py already imported; `ridge run` below pays them)")

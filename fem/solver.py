@@ -48,6 +48,11 @@ Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``
 ``Γ = γ`` for ``t ≥ 0⁺``. ``decay`` starts from the relaxed static state (``u = u_s``,
 ``w = 0``: the Maxwell arm has relaxed under the constant load) and ``Γ = 0`` for ``t ≥ 0⁺``;
 it is integrated directly, not by superposition.
+
+Output: the top-surface profile from :class:`fem.sampling.TopSampler` (the P2 trace gathered on
+every rank, derivatives recovered from the five nearest top nodes), identical on all ranks;
+ParaView fields (``u`` P2, ``p`` P1, the Maxwell-arm stress ``2h = 2ε(w)`` in DG1) at the
+snapshot times through ``VTKFile`` (this dolfinx build has no ADIOS2).
 """
 
 from __future__ import annotations
@@ -95,16 +100,16 @@ class FemSolver:
         self.options = config.section("fem")
         # Bad mesh input fails here, in one line, before gmsh runs.
         mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
-        for msg in mesh_warnings:
-            warnings.warn(msg, stacklevel=2)
+        from mpi4py import MPI
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        if self.comm.rank == 0:
+            for msg in mesh_warnings:
+                warnings.warn(msg, stacklevel=2)
         self.x = np.asarray(x, dtype=float)
         self.fields_dir = Path(fields_dir) if fields_dir is not None else None
         self.info: dict = {"solver": "fem", "element": "Taylor-Hood P2-P1",
                            "history_storage": "displacement-space vector w, h = eps(w) (= DG1)",
                            "warnings": list(mesh_warnings), "timings": {}}
-
-        from mpi4py import MPI
-        self.comm = comm if comm is not None else MPI.COMM_WORLD
         self.info["mpi_ranks"] = self.comm.size
         self._setup()
         self.info["timings"]["setup"] = time.perf_counter() - t_start

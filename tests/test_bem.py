@@ -315,3 +315,17 @@ def test_ridge_run_with_the_bem_solver(tmp_path):
         rows = list(csv.DictReader(fh))
     hard = _run(_config("static", *SMALL, "material.G=100.1"), np.array([0.0]))[2][0][1].uy[0]
     assert float(rows[0]["uy_max"]) == pytest.approx(hard, rel=1e-9)
+
+
+def test_static_ridge_height_converges_at_second_order():
+    """Halving every top spacing (graded base, so the top dominates) cuts the u_y,max error by
+    ~4: measured 1.76e-4 -> 3.99e-5 at G = 1 (order 2.1)."""
+    x = np.array([0.0])
+    errs = []
+    for top in (400, 800):
+        cfg = _config("static", "material.G=1.0", "bem.base_min_spacing=0.02", f"bem.top={top}",
+                      "bem.min_spacing=1e-5")
+        uy = _run(cfg, x)[2][0][1].uy[0]
+        errs.append(abs(uy / _exact(cfg, [math.inf], x)["uy"][0, 0] - 1))
+    order = math.log2(errs[0] / errs[1])
+    assert 1.7 < order < 2.5, (errs, order)

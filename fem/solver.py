@@ -205,6 +205,13 @@ class FemSolver:
             pc.setType("lu")
         pc.setFactorSolverType("mumps")
         ksp.setOperators(self.A)
+        if self.options.mumps_ordering != "auto":
+            # MUMPS controls reach the factor only through the options database
+            prefix = f"ridge_fem_{id(self)}_"
+            ksp.setOptionsPrefix(prefix)
+            orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
+            PETSc.Options()[f"{prefix}mat_mumps_icntl_7"] = orders[self.options.mumps_ordering]
+            ksp.setFromOptions()
         self.ksp = ksp
         self._pc = pc
         self._mu = None
@@ -225,10 +232,6 @@ class FemSolver:
         self.A_base.copy(self.A, structure=same)
         self.A.axpy(mu, self.K, structure=same)
         try:
-            if self.options.mumps_ordering != "auto" and self.info["factorisations"] == 0:
-                orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
-                self._pc.setFactorSetUpSolverType()
-                self._pc.getFactorMatrix().setMumpsIcntl(7, orders[self.options.mumps_ordering])
             self.ksp.setOperators(self.A)
             self.ksp.setUp()
         except PETSc.Error as exc:

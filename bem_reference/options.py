@@ -28,7 +28,8 @@ class BemOptions:
 
     ends: int = setting(50, "markers (constant elements) on each clamped end, evenly spaced",
                         range=Range(1, 100000))
-    base: int = setting(200, "markers on the bonded base, evenly spaced", range=Range(1, 100000))
+    base: int = setting(200, "markers on the bonded base, evenly spaced unless base_min_spacing > 0",
+                        range=Range(1, 100000))
     top: int = setting(400, "markers on the free top, spacing growing exponentially from x = 0; "
                        "even", range=Range(2, 100000))
     min_spacing: float = setting(1e-6, "smallest marker spacing on the top (at x = 0), units of H",

@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""FEM at scale: a refined mesh of at least 1e6 DOFs, ``mpirun -n 1`` against ``-n 2``.
+
+    .venv/bin/python scripts/scale_fem.py [--h-max 0.02] [--steps 12]
+
+Solves the paper's growth case for its first ``--steps`` steps (the ``0⁺`` jump plus one block)
+on a mesh refined everywhere, once serially and once on two ranks, checks the two histories
+agree, and writes the wall times, the solver's own breakdown and the speed-up to
+``results/bench/scale.json``. dolfinx's own MPI is the distributed engine (no other).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ridge.output import write_json  # noqa: E402
+
+ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+           OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
+
+
+def run(n: int, out: Path, sets: list[str]) -> tuple[float, dict]:
+    ridge = str(Path(sys.executable).parent / "ridge")
+    cmd = [ridge, "run", str(ROOT / "configs" / "growth.toml"), "--out", str(out), "--force",
+           "--quiet", *sum((["--set", s] for s in sets), [])]
+    if n > 1:
+        cmd = [shutil.which("mpirun") or "mpirun", "-n", str(n), *cmd]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=ENV, check=True)
+    wall = time.perf_counter() - t0
+    return wall, json.loads((out / "summary.json").read_text())
+
+
+def history(out: Path) -> np.ndarray:
+    with open(out / "history.csv") as fh:
+        rows = list(csv.reader(fh))
+    return np.array(rows[1:], dtype=float)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--h-max", type=float, default=0.02)
+    ap.add_argument("--steps", type=int, default=12)
+    args = ap.parse_args(argv)
+    dt_first = 1e-5
+    t_end = dt_first * (args.steps - 1)
+    sets = ["solver=fem", f"mesh.h_max={args.h_max}", "mesh.rate=0.05", f"time.t_end={t_end}",
+            "time.steps_per_block=32", "output.snapshots=[0.0]", "output.fields=false"]
+    scratch = ROOT / "out" / "scale"
+    # build (and cache) the mesh once, outside the timings
+    run(1, scratch / "warm", sets[:-4] + ["case=static", "output.fields=false"])
+    result = {"h_max": args.h_max, "steps": args.steps}
+    for n in (1, 2):
+        wall, summary = run(n, scratch / f"np{n}", sets)
+        info = summary["solver_info"]
+        result[f"np{n}"] = {"wall_s": wall, "dofs": info.get("dofs"), "cells": info.get("cells"),
+                            "timings": info.get("timings")}
+        print(f"scale: mpirun -n {n}: {wall:.1f} s, {info.get('dofs')} DOFs", flush=True)
+    a, b = history(scratch / "np1"), history(scratch / "np2")
+    result["max_rel_difference_np1_np2"] = float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-30)))
+    result["speedup"] = result["np1"]["wall_s"] / result["np2"]["wall_s"]
+    dest = ROOT / "results" / "bench"
+    dest.mkdir(parents=True, exist_ok=True)
+    write_json(dest / "scale.json", result)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

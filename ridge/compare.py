@@ -17,7 +17,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -89,10 +88,8 @@ def load_tolerances(path: str | Path | None, rtol: float | None, atol: float | N
         default = Tolerance(rtol or 0.0, atol or 0.0)
     per: dict[str, Tolerance] = {}
     if path is not None:
-        try:
-            raw = tomllib.loads(Path(path).read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"{path}: cannot read tolerances: {exc}") from None
+        from .config import read_toml
+        raw = read_toml(path, "tolerances")
         for name, tab in raw.get("tolerances", {}).items():
             if not isinstance(tab, dict) or set(tab) - {"rtol", "atol"}:
                 raise ConfigError(f"[tolerances.{name}]: allowed keys are rtol, atol")

@@ -31,7 +31,7 @@ from .schema import ConfigError, Range, check_value, parse_section, setting
 from .timegrid import TimeSettings
 
 __all__ = ["OutputSettings", "RunConfig", "load_config", "parse_config", "apply_overrides",
-           "SOLVERS", "SECTION_CLASSES", "SOLVER_SECTIONS"]
+           "read_toml", "SOLVERS", "SECTION_CLASSES", "SOLVER_SECTIONS"]
 
 #: solver name -> module with ``create(config, x, grid)``
 SOLVERS = {"fourier": "exact.solver", "fem": "fem.solver", "bem": "bem_reference.solver"}
@@ -214,19 +214,22 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
     return raw
 
 
+def read_toml(path: str | Path, what: str = "config") -> dict:
+    """A TOML file as a dict; a missing, unreadable or malformed file is a one-line ConfigError."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what} file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: malformed TOML: {exc}") from None
+    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
+        raise ConfigError(f"{path}: cannot read {what}: {exc}") from None
+
+
 def load_config(path: str | Path | None, overrides: list[str] = ()) -> RunConfig:
     """Read, override and validate a config file (``None``: defaults only)."""
-    raw: dict = {}
-    if path is not None:
-        path = Path(path)
-        try:
-            raw = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"{path}: no such config file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{path}: malformed TOML: {exc}") from None
-        except (UnicodeDecodeError, IsADirectoryError, PermissionError) as exc:
-            raise ConfigError(f"{path}: cannot read config: {exc}") from None
+    raw = {} if path is None else read_toml(path)
     raw = apply_overrides(raw, list(overrides))
     return parse_config(raw, source=str(path) if path else "")
 

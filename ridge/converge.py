@@ -23,13 +23,12 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .compare import _align, load_run
-from .config import apply_overrides, parse_config
+from .config import apply_overrides, parse_config, read_toml
 from .driver import run_single
 from .output import atomic_write_text, save_figure, write_json
 from .schema import ConfigError
@@ -51,13 +50,7 @@ def observed_order(h, err, levels: int) -> float:
 
 
 def _load_study(path: Path) -> dict:
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such study file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: malformed TOML: {exc}") from None
-    study = raw.get("study")
+    study = read_toml(path, "study").get("study")
     if not isinstance(study, dict):
         raise ConfigError(f"{path}: needs a [study] table")
     unknown = sorted(set(study) - STUDY_KEYS)
@@ -115,7 +108,7 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False) ->
     name = study.get("name", path.stem)
     out = Path(out) if out else path.parent / name
     base_file = _base_path(study, path)
-    base_raw = tomllib.loads(base_file.read_text())
+    base_raw = read_toml(base_file)
     base_raw = apply_overrides(base_raw, list(study.get("set", [])))
     names = list(study.get("observables", ["uy_max", "slope_at_0.01", "slope_at_1"]))
     keys = study["vary"] if isinstance(study["vary"], list) else [study["vary"]]

@@ -67,9 +67,14 @@ def _refine(system, lu, a_lu, a, rhs, solve, stats, rtol=1e-13, maxiter=40):
 
 def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | None,
           method: str = "recursion", stats: dict | None = None,
-          order: int = 2) -> Iterator[tuple[float, np.ndarray]]:
+          order: int = 2, state: dict | None = None,
+          start: dict | None = None) -> Iterator[tuple[float, np.ndarray]]:
     """Yield ``(t, v)`` — the reduced top unknowns — for ``static`` ``(inf, v)``, otherwise
-    ``(0.0, v(0⁺))`` and one per step of ``grid``. ``stats`` collects factorisation counts/times."""
+    ``(0.0, v(0⁺))`` and one per step of ``grid``. ``stats`` collects factorisation counts/times.
+
+    ``state`` (a dict, if given) holds the marching state after each yielded step — what a
+    checkpoint needs; ``start`` (such a state with its ``"step"``) resumes after that step.
+    """
     stats = {} if stats is None else stats
     stats.setdefault("factorisations", 0)
     stats.setdefault("t_factor", 0.0)
@@ -97,6 +102,11 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
         return
 
     B = system.B
+    state = {} if state is None else state
+    if start is not None:
+        yield from _resume(system, params, case, grid, method, stats, order, state, start,
+                           factor, solve)
+        return
     if case is Case.GROWTH:
         w = np.zeros(system.n_unknowns)
     else:  # decay: relaxed under the load for t < 0
@@ -111,22 +121,52 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     dw0 = w_new - w
     q = G1 * dw0
     w = w_new
+    n_max = grid.n_steps + 1 if grid is not None else 1
+    hist = None
+    if method == "history":
+        hist = {"dW": np.empty((n_max, len(w))),  # Δw_k
+                "tk": np.empty(n_max + 1),        # t_k
+                "bn": np.empty(n_max + 1),        # b_new of step k
+                "bo": np.zeros(n_max + 1)}        # b_old of step k
+        hist["dW"][0], hist["tk"][0], hist["bn"][0] = dw0, 0.0, 1.0
+    state.update(step=0, w=w, q=q, dw=dw0, dt_prev=np.nan)
+    if hist is not None:
+        state.update({k: a[:2] if k != "dW" else a[:1] for k, a in hist.items()})
     yield 0.0, v
     if grid is None:
         return
+    yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
+                      w=w, q=q, dw=dw0, dt_prev=None, hist=hist, after=0)
 
-    n_max = grid.n_steps + 1
+
+def _resume(system, params, case, grid, method, stats, order, state, start, factor, solve):
+    """Continue from a checkpointed state (see :func:`march`)."""
+    k = int(start["step"])
+    hist = None
     if method == "history":
-        dW = np.empty((n_max, len(w)))    # Δw_k
-        tk = np.empty(n_max + 1)          # t_k
-        bn = np.empty(n_max + 1)          # b_new of step k
-        bo = np.zeros(n_max + 1)          # b_old of step k
-        dW[0], tk[0], bn[0] = dw0, 0.0, 1.0
-    dw = dw0
+        n_max = grid.n_steps + 1
+        hist = {"dW": np.empty((n_max, system.n_unknowns)), "tk": np.empty(n_max + 1),
+                "bn": np.empty(n_max + 1), "bo": np.zeros(n_max + 1)}
+        for key in hist:
+            hist[key][: len(start[key])] = start[key]
+    dt_prev = float(start["dt_prev"])
+    yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
+                      w=np.array(start["w"]), q=np.array(start["q"]), dw=np.array(start["dw"]),
+                      dt_prev=None if np.isnan(dt_prev) else dt_prev, hist=hist, after=k)
+
+
+def _steps(system, params, case, grid, method, stats, order, state, factor, solve, *, w, q, dw,
+           dt_prev, hist, after):
+    """The steps of ``grid`` after step ``after`` (0 = the 0⁺ state)."""
+    G, G1, tau, m = params.G, params.G1, params.tau, params.m
+    B = system.B
+    if hist is not None:
+        dW, tk, bn, bo = hist["dW"], hist["tk"], hist["bn"], hist["bo"]
     lu, b_lu = None, None
-    dt_prev = None  # the step after 0+ has no smooth predecessor: order 1
     loads: dict[float, np.ndarray] = {}
     for step in grid.steps():
+        if step.index <= after:
+            continue
         z = zener_step(step.dt, tau, dt_prev, order)
         if z.b_new != b_lu and step.first_in_block:
             # the block's own matrix: that of its steps after the first (step ratio 1)
@@ -168,4 +208,8 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
             q = known + (G1 * z.b_new) * dw
         w = w_new
         dt_prev = step.dt
+        state.update(step=step.index, w=w, q=q, dw=dw, dt_prev=dt_prev)
+        if hist is not None:
+            n = step.index
+            state.update(dW=dW[: n + 1], tk=tk[: n + 2], bn=bn[: n + 2], bo=bo[: n + 2])
         yield step.t, v

@@ -138,13 +138,20 @@ class BemSolver:
             "warnings": warnings,
         }
 
-    def run(self) -> Iterator[tuple[float, Profile]]:
+    def state(self) -> dict:
+        """The marching state after the last yielded step (for checkpoints)."""
+        return {k: np.asarray(v) for k, v in self._state.items() if k != "step"}
+
+    def run(self, start: dict | None = None) -> Iterator[tuple[float, Profile]]:
+        """Yield the profiles; after ``start`` (a checkpoint of :meth:`state`) only the steps
+        past ``start["step"]``."""
         cfg, stats = self.config, {}
         t_start = time.perf_counter()
+        self._state = {}
         gen = march(self.system, cfg.params, cfg.case, self.grid, self.opts.method, stats,
-                    order=cfg.time.order)
+                    order=cfg.time.order, state=self._state, start=start)
         times = [math.inf] if self.grid is None else self.grid.times
-        index = 0
+        index = 0 if start is None else int(start["step"]) + 1
         while True:
             try:
                 t, v = next(gen)

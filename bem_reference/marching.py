@@ -24,6 +24,12 @@ as a sum over **all** past steps instead of carrying ``q``::
 
 (``k = 0`` the jump at ``0⁺``), cost ``O(n)`` per step and ``O(n²)`` in total, memory ``O(n)``;
 it gives the recursion's answers to round-off.
+
+``method = "history-kernel"`` is the same sum as eq. 10 is written: the boundary kernel is
+applied to every past increment of the top displacement at every step,
+``Σ_k weight_k (B Δu_k)``, an ``O(N²)`` matrix product per past step, ``O(n² N²)`` in total.
+It is what a time-domain BEM that does not exploit the separation of the Zener kernel
+(spatial matrix × scalar of the lag) pays; the answers are again the recursion's.
 """
 
 from __future__ import annotations
@@ -108,10 +114,11 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
                            factor, solve)
         return
     if case is Case.GROWTH:
-        w = np.zeros(system.n_unknowns)
+        v_before = np.zeros(system.n_unknowns)
     else:  # decay: relaxed under the load for t < 0
         lu = factor(G, " (relaxed state before the decay)")
-        w = B @ solve(lu, system.load(m, params.gamma))
+        v_before = solve(lu, system.load(m, params.gamma))
+    w = B @ v_before
     q = np.zeros_like(w)
 
     # 0+: beta = 1, nothing decayed yet.
@@ -123,45 +130,50 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     w = w_new
     n_max = grid.n_steps + 1 if grid is not None else 1
     hist = None
-    if method == "history":
-        hist = {"dW": np.empty((n_max, len(w))),  # Δw_k
+    if method != "recursion":
+        # increments: Δw_k = B Δv_k ("history"), or Δv_k itself ("history-kernel", which
+        # applies the kernel B to every past increment at every step, as eq. 10 is written)
+        hist = {"dX": np.empty((n_max, len(w))),
                 "tk": np.empty(n_max + 1),        # t_k
                 "bn": np.empty(n_max + 1),        # b_new of step k
                 "bo": np.zeros(n_max + 1)}        # b_old of step k
-        hist["dW"][0], hist["tk"][0], hist["bn"][0] = dw0, 0.0, 1.0
+        hist["dX"][0] = dw0 if method == "history" else v - v_before
+        hist["tk"][0], hist["bn"][0] = 0.0, 1.0
     state.update(step=0, w=w, q=q, dw=dw0, dt_prev=np.nan)
     if hist is not None:
-        state.update({k: a[:2] if k != "dW" else a[:1] for k, a in hist.items()})
+        state.update({k: a[:2] if k != "dX" else a[:1] for k, a in hist.items()})
     yield 0.0, v
     if grid is None:
         return
+    state["v"] = v
     yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
-                      w=w, q=q, dw=dw0, dt_prev=None, hist=hist, after=0)
+                      w=w, q=q, dw=dw0, dt_prev=None, hist=hist, after=0, v_prev=v)
 
 
 def _resume(system, params, case, grid, method, stats, order, state, start, factor, solve):
     """Continue from a checkpointed state (see :func:`march`)."""
     k = int(start["step"])
     hist = None
-    if method == "history":
+    if method != "recursion":
         n_max = grid.n_steps + 1
-        hist = {"dW": np.empty((n_max, system.n_unknowns)), "tk": np.empty(n_max + 1),
+        hist = {"dX": np.empty((n_max, system.n_unknowns)), "tk": np.empty(n_max + 1),
                 "bn": np.empty(n_max + 1), "bo": np.zeros(n_max + 1)}
         for key in hist:
             hist[key][: len(start[key])] = start[key]
     dt_prev = float(start["dt_prev"])
     yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
                       w=np.array(start["w"]), q=np.array(start["q"]), dw=np.array(start["dw"]),
-                      dt_prev=None if np.isnan(dt_prev) else dt_prev, hist=hist, after=k)
+                      dt_prev=None if np.isnan(dt_prev) else dt_prev, hist=hist, after=k,
+                      v_prev=np.array(start["v"]))
 
 
 def _steps(system, params, case, grid, method, stats, order, state, factor, solve, *, w, q, dw,
-           dt_prev, hist, after):
+           dt_prev, hist, after, v_prev):
     """The steps of ``grid`` after step ``after`` (0 = the 0⁺ state)."""
     G, G1, tau, m = params.G, params.G1, params.tau, params.m
     B = system.B
     if hist is not None:
-        dW, tk, bn, bo = hist["dW"], hist["tk"], hist["bn"], hist["bo"]
+        dX, tk, bn, bo = hist["dX"], hist["tk"], hist["bn"], hist["bo"]
     lu, b_lu = None, None
     loads: dict[float, np.ndarray] = {}
     for step in grid.steps():
@@ -181,13 +193,16 @@ def _steps(system, params, case, grid, method, stats, order, state, factor, solv
         force = line_force(case, params.gamma, step.t)
         if force not in loads:
             loads[force] = system.load(m, force)
-        if method == "history":
+        if hist is not None:
             t0 = time.perf_counter()
             n = step.index
             tk[n], bn[n], bo[n] = step.t, z.b_new, z.b_old
             weights = G1 * (bn[:n] * np.exp(-(step.t - tk[:n]) / tau)
                             + bo[1:n + 1] * np.exp(-(step.t - tk[1:n + 1]) / tau))
-            known = weights @ dW[:n]
+            if method == "history":
+                known = weights @ dX[:n]
+            else:  # the kernel applied to each past increment, then the lag weights
+                known = weights @ (dX[:n] @ B.T)
             stats["t_history"] += time.perf_counter() - t0
         else:
             known = z.decay * q + (G1 * z.b_old) * dw
@@ -203,13 +218,16 @@ def _steps(system, params, case, grid, method, stats, order, state, factor, solv
         w_new = B @ v
         dw = w_new - w
         if method == "history":
-            dW[step.index] = dw
+            dX[step.index] = dw
+        elif method == "history-kernel":
+            dX[step.index] = v - v_prev
         else:
             q = known + (G1 * z.b_new) * dw
         w = w_new
+        v_prev = v
         dt_prev = step.dt
-        state.update(step=step.index, w=w, q=q, dw=dw, dt_prev=dt_prev)
+        state.update(step=step.index, w=w, q=q, dw=dw, dt_prev=dt_prev, v=v)
         if hist is not None:
             n = step.index
-            state.update(dW=dW[: n + 1], tk=tk[: n + 2], bn=bn[: n + 2], bo=bo[: n + 2])
+            state.update(dX=dX[: n + 1], tk=tk[: n + 2], bn=bn[: n + 2], bo=bo[: n + 2])
         yield step.t, v

@@ -19,7 +19,7 @@ from ridge.schema import POSITIVE, ConfigError, Range, setting
 
 __all__ = ["BemOptions", "METHODS"]
 
-METHODS = ("recursion", "history")
+METHODS = ("recursion", "history", "history-kernel")
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,10 @@ class BemOptions:
                                       "the contact point (base must then be even)",
                                       range=Range(0.0, math.inf))
     method: str = setting("recursion", "Zener time marching: recursion (O(1) memory per step) | "
-                          "history (the paper's sum over all past steps, O(n^2))",
+                          "history (sum over all past steps, O(n^2) vector sums, using that the "
+                          "Zener kernel separates) | history-kernel (the paper's eq. 10 as "
+                          "written: the boundary kernel applied to every past increment at "
+                          "every step, O(n^2) matrix products)",
                           choices=METHODS)
     symmetry: bool = setting(True, "solve on the half x > 0 using the mirror symmetry of the "
                              "layer and the load (u_y even, u_x odd): 8x cheaper factorisations")

@@ -119,14 +119,18 @@ def _static_row(ends, base, top, d, db, x):
     return e_u
 
 
-def history_vs_recursion(steps_list=(1000, 3000)):
-    print("\n## 3. Recursion against the history sum (paper's layout, equal steps dt = 1e-3)")
-    print("| steps | recursion: march | history: march (of which the sum) | speed-up | max rel. diff |")
-    print("|---|---|---|---|---|")
+def history_vs_recursion(steps_list=(1000, 3000), kernel_steps=(1000,)):
+    """The recursion against both history sums at equal steps: ``history`` (vector sums, using
+    the separation of the Zener kernel) and ``history-kernel`` (the kernel applied to every
+    past increment at every step, as the paper's eq. 10 is written)."""
+    print("\n## 3. Recursion against the history sums (paper's layout, equal steps dt = 1e-3)")
+    print("| steps | method | march | of which the history sum | slower than recursion | max rel. diff |")
+    print("|---|---|---|---|---|---|")
     rows = []
     for n in steps_list:
         res = {}
-        for method in ("recursion", "history"):
+        methods = ("recursion", "history") + (("history-kernel",) if n in kernel_steps else ())
+        for method in methods:
             cfg, solver, out, wall = run(['case="growth"', f'bem.method="{method}"',
                                           f"time.t_end={n * 1e-3:g}", "time.dt_first=1e-3",
                                           "time.dt_max=1e-3", f"time.steps_per_block={n}",
@@ -135,26 +139,14 @@ def history_vs_recursion(steps_list=(1000, 3000)):
             march = wall - solver.info["t_assembly_s"]
             res[method] = (np.array([[p.uy, p.slope] for _, p in out]), march,
                            solver.info["t_history_s"])
-        a, b = res["recursion"][0], res["history"][0]
-        diff = np.abs(a - b).max() / np.abs(a).max()
-        sp = res["history"][1] / res["recursion"][1]
-        print(f"| {n} | {res['recursion'][1]:.2f} s | {res['history'][1]:.2f} s "
-              f"({res['history'][2]:.2f} s) | {sp:.1f}x | {diff:.1e} |")
-        rows.append((n, sp, diff))
-    # The Zener kernel is separable (spatial matrix x scalar of the lag), so the history sum
-    # above sums vectors: O(n N) per step. A history sum that applies a kernel matrix per lag
-    # (the paper's eq. 10 with time-domain kernels that are not separable, e.g. K finite)
-    # costs one N x N product per past step: estimated from the time of one such product.
-    B = solver.system.B
-    v = np.random.default_rng(0).standard_normal(B.shape[1])
-    t0 = time.perf_counter()
-    for _ in range(200):
-        B @ v
-    per = (time.perf_counter() - t0) / 200
-    for n, sp, _ in rows:
-        est = per * n * (n + 1) / 2
-        print(f"estimate, one {B.shape[0]}x{B.shape[1]} product per lag: {n} steps -> "
-              f"{est:.0f} s of history products ({per * 1e3:.3f} ms each)")
+        a = res["recursion"][0]
+        for method in methods:
+            b = res[method][0]
+            diff = np.abs(a - b).max() / np.abs(a).max()
+            sp = res[method][1] / res["recursion"][1]
+            print(f"| {n} | {method} | {res[method][1]:.2f} s | {res[method][2]:.2f} s | "
+                  f"{sp:.1f}x | {diff:.1e} |")
+            rows.append((n, method, sp, diff))
     return rows
 
 

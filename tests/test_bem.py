@@ -195,14 +195,15 @@ def test_growth_against_exact_short():
 def test_recursion_equals_history_sum(order):
     x = np.array([0.0, 1e-2, 0.5])
     runs = []
-    for method in ("recursion", "history"):
+    for method in ("recursion", "history", "history-kernel"):
         cfg = _config("growth", *SMALL, f'bem.method="{method}"', "time.t_end=0.5",
                       "time.steps_per_block=8", f"time.order={order}",
                       "output.snapshots=[0.0, 0.5]")
         _, t, out = _run(cfg, x)
         runs.append(np.array([[p.uy, p.slope, p.ux] for _, p in out]))
-    assert runs[0].shape == runs[1].shape and runs[0].shape[0] > 50
-    assert np.abs(runs[0] - runs[1]).max() < 1e-9 * np.abs(runs[0]).max()
+    for other in runs[1:]:
+        assert runs[0].shape == other.shape and runs[0].shape[0] > 50
+        assert np.abs(runs[0] - other).max() < 1e-9 * np.abs(runs[0]).max()
 
 
 def test_decay_equals_static_minus_growth():

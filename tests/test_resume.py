@@ -17,8 +17,9 @@ ARGS = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
 @pytest.mark.parametrize("solver", [
     ["--set", "solver=fourier"], ["--set", "solver=bem"],
     ["--set", "solver=bem", "--set", "bem.method=history"],
+    ["--set", "solver=bem", "--set", "bem.method=history-kernel"],
     pytest.param(["--set", "solver=fem", "--set", "output.fields=false"], marks=pytest.mark.fem),
-], ids=["fourier", "bem", "bem-history", "fem"])
+], ids=["fourier", "bem", "bem-history", "bem-history-kernel", "fem"])
 def test_crash_keeps_steps_and_resume_reproduces_the_run(tmp_path, monkeypatch, solver):
     """Resumed = uninterrupted, byte for byte: the state is restored exactly and every
     factorisation is recomputed from the same matrix."""

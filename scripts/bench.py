@@ -88,6 +88,23 @@ def main(argv=None) -> int:
         result[f"bem_{method}"] = {"wall_median_s": statistics.median(walls), "walls": walls,
                                    "uy_max_error": uy_error(bem, exact),
                                    "solver_info": summaries[0]["solver_info"]}
+    # ... and at 1000 equal steps (dt = 1e-3), with the history sum as eq. 10 is written
+    steps1000 = ["time.t_end=1", "time.dt_first=1e-3", "time.dt_max=1e-3",
+                 "time.steps_per_block=1000", "time.block_growth=1"]
+    march = {}
+    for method in ("recursion", "history", "history-kernel"):
+        reps = args.repeats if method != "history-kernel" else 1
+        walls, summaries, r = timed(f"bem1000-{method}", ["solver=bem", f"bem.method={method}"]
+                                    + steps1000, reps)
+        info = summaries[0]["solver_info"]
+        march[method] = {"march_s": statistics.median(s["solver_info"]["t_run_s"] for s in summaries),
+                         "history_sum_s": info.get("t_history_s"), "uy_max": r.history["uy_max"]}
+    ref = march["recursion"]["uy_max"]
+    result["bem_1000_steps"] = {
+        m: {"march_s": d["march_s"], "history_sum_s": d["history_sum_s"],
+            "slower_than_recursion": d["march_s"] / march["recursion"]["march_s"],
+            "max_rel_diff": float(np.max(np.abs(d["uy_max"] / ref - 1)))}
+        for m, d in march.items()}
 
     # accuracy–cost ladders: (label, settings); each level refines space and time together
     fem_ladder = [
@@ -161,6 +178,9 @@ def print_table(r):
     for m in ("recursion", "history"):
         d = r[f"bem_{m}"]
         print(f"BEM {m:10s}                {d['wall_median_s']:8.3f} s      {d['uy_max_error']:.2e}")
+    for m, d in r["bem_1000_steps"].items():
+        print(f"BEM 1000 steps, {m:15s}: march {d['march_s']:.2f} s, {d['slower_than_recursion']:.1f}x "
+              f"the recursion, answers within {d['max_rel_diff']:.1e}")
     print("FEM breakdown (s): " + ", ".join(f"{k} {v:.3f}" for k, v in r["fem"]["breakdown_s"].items()))
     print("wall needed for accuracy (s): " + ", ".join(
         f"{k}: {'—' if v is None else format(v, '.2f')}" for k, v in r["wall_for_accuracy_s"].items()))

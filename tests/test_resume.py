@@ -52,3 +52,44 @@ def test_resume_refuses_a_finished_or_foreign_run(tmp_path, capsys):
                  "--set", "material.G=0.2"]) == 2
     assert "config differs" in capsys.readouterr().err
     assert main(["run", str(GROWTH), "--out", str(tmp_path / "none"), *ARGS, "--resume"]) == 2
+
+
+RIDGE = str(Path(__import__("sys").executable).parent / "ridge")
+LONG = ["--set", "solver=bem", "--set", "time.t_end=2.0", "--set", "time.dt_first=1e-3",
+        "--set", "time.dt_max=1e-3", "--set", "time.steps_per_block=2000",
+        "--set", "time.block_growth=1", "--set", "output.snapshots=[0.0, 1.0, 2.0]",
+        "--set", "output.checkpoint_every=100", "--quiet"]
+
+
+def _rows(path):
+    try:
+        return len(path.read_text().splitlines()) - 1
+    except FileNotFoundError:
+        return 0
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_killed_run_resumes_to_the_uninterrupted_numbers(tmp_path, sig):
+    """A real process killed mid-run (2000 steps, checkpoints every 100) and resumed ends with
+    the CSVs of an uninterrupted run, to 1e-12 (here: byte for byte)."""
+    import signal
+    import subprocess
+    import time
+
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", str(GROWTH), "--out", str(ref), *LONG]) == 0
+    proc = subprocess.Popen([RIDGE, "run", str(GROWTH), "--out", str(cut), *LONG],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while _rows(cut / "history.csv.part") < 450 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(getattr(signal, sig))
+    proc.wait(timeout=60)
+    kept = _rows(cut / "history.csv.part")
+    assert proc.returncode != 0 and kept >= 450 and not (cut / "summary.json").exists()
+    assert main(["run", str(GROWTH), "--out", str(cut), *LONG, "--resume"]) == 0
+    s = json.loads((cut / "summary.json").read_text())
+    assert 300 <= s["resumed_from_step"] <= kept
+    for name in ("history.csv", "profiles.csv"):
+        assert (cut / name).read_text() == (ref / name).read_text()

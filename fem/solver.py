@@ -216,6 +216,7 @@ class FemSolver:
         self._pc = pc
         self._mu = None
         self._ksp_iter = None
+        self._march = None
         self.info["factorisations"] = 0
         self.info["solves"] = 0
         T["factorise"] = 0.0
@@ -314,12 +315,24 @@ class FemSolver:
         return prof
 
     # --- stepping ---------------------------------------------------------------------------
-    def run(self) -> Iterator[tuple[float, Profile]]:
-        """``(inf, profile)`` for static; ``(0.0, profile at 0⁺)`` then one per grid step."""
+    def run(self, start: dict | None = None) -> Iterator[tuple[float, Profile]]:
+        """``(inf, profile)`` for static; ``(0.0, profile at 0⁺)`` then one per grid step.
+
+        ``start``: a checkpoint (``{"step": k, **self.state()}`` of the same run on the same
+        ranks): continue after step ``k``, yielding only the later steps."""
         try:
-            yield from self._run()
+            yield from self._run(start)
         finally:
             self._release_iteration()
+
+    def state(self) -> dict:
+        """The marching state after the last yielded step, rank-local arrays (checkpoints):
+        ``u_n``, the history ``w_n``, ``u_n − u_{n−1}`` and the last step."""
+        if self._march is None:
+            raise RuntimeError("state(): no step has been taken")
+        u, w, du, dt_prev = self._march
+        return {"u": u.x.array.copy(), "w": w.x.array.copy(), "du": du.x.array.copy(),
+                "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
 
     def _release_iteration(self):
         """Destroy the GMRES solver and its python preconditioner now: left to interpreter
@@ -328,7 +341,7 @@ class FemSolver:
             self._ksp_iter.destroy()
             self._ksp_iter = None
 
-    def _run(self) -> Iterator[tuple[float, Profile]]:
+    def _run(self, start: dict | None) -> Iterator[tuple[float, Profile]]:
         from dolfinx import fem
 
         p = self.params
@@ -357,7 +370,7 @@ class FemSolver:
             self._factorise(G, 0, math.inf)
             set_rhs(p.gamma)
             self._solve(rhs, u_new, 0, math.inf)
-            self.state = u_new
+            self.solution = u_new
             prof = self._profile(u_new, 0, math.inf)
             if writer:
                 writer.write(u_new, None, math.inf)
@@ -366,31 +379,45 @@ class FemSolver:
             yield math.inf, prof
             return
 
-        if self.case is Case.DECAY:  # the relaxed state under the load: μ = G, h = 0
-            self._factorise(G, 0, -0.0)
-            set_rhs(p.gamma)
-            self._solve(rhs, u_prev, 0, -0.0)
-
-        # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + G1;  history e w − G1 u_prev = −G1 u_prev
-        self._factorise(G + G1 * JUMP.b_new, 0, 0.0)
-        w.vector.copy(hist)
-        hist.axpby(-G1, 1.0, u_prev.vector)
-        set_rhs(line_force(self.case, p.gamma, 0.0), hist)
-        self._solve(rhs, u_new, 0, 0.0)
-        w.vector.axpy(G1, u_new.vector)
-        w.vector.axpy(-G1, u_prev.vector)
-        w.x.scatter_forward()
-        u_prev, u_new = u_new, u_prev
-        prof = self._profile(u_prev, 0, 0.0)
-        if writer and 0.0 in snapshots:
-            writer.write(u_prev, w, 0.0)
-        yield 0.0, prof
-
-        order = self.config.time.order
         du_prev = fem.Function(W)  # u_n − u_{n−1} (the order-2 recursion's memory)
         dt_prev = None  # the step after 0⁺ has no smooth predecessor: order 1
+        first_mu = G if self.case is Case.DECAY else G + G1 * JUMP.b_new
+        if start is None:
+            if self.case is Case.DECAY:  # the relaxed state under the load: μ = G, h = 0
+                self._factorise(G, 0, -0.0)
+                set_rhs(p.gamma)
+                self._solve(rhs, u_prev, 0, -0.0)
+
+            # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + G1; history e w − G1 u_prev = −G1 u_prev
+            self._factorise(G + G1 * JUMP.b_new, 0, 0.0)
+            w.vector.copy(hist)
+            hist.axpby(-G1, 1.0, u_prev.vector)
+            set_rhs(line_force(self.case, p.gamma, 0.0), hist)
+            self._solve(rhs, u_new, 0, 0.0)
+            w.vector.axpy(G1, u_new.vector)
+            w.vector.axpy(-G1, u_prev.vector)
+            w.x.scatter_forward()
+            u_prev, u_new = u_new, u_prev
+            self._march = (u_prev, w, du_prev, dt_prev)
+            prof = self._profile(u_prev, 0, 0.0)
+            if writer and 0.0 in snapshots:
+                writer.write(u_prev, w, 0.0)
+            yield 0.0, prof
+            done = 0
+        else:
+            done = int(start["step"])
+            for f, key in ((u_prev, "u"), (w, "w"), (du_prev, "du")):
+                f.x.array[:] = start[key]
+            dt_prev = float(np.asarray(start["dt_prev"]).ravel()[0]) or None
+            # MUMPS analyses the first matrix it factorises and reuses that analysis: analyse
+            # the same matrix as the uninterrupted run did, so every later factor is the same
+            self._factorise(first_mu, done, float("nan"))
+
+        order = self.config.time.order
         iterate = self.options.block_start == "iterate"
         for step in self.grid.steps():
+            if step.index <= done:
+                continue
             z = zener_step(step.dt, tau, dt_prev, order)
             mu = G + G1 * z.b_new
             iterated = False
@@ -423,7 +450,8 @@ class FemSolver:
             w.vector.axpy(G1 * z.b_new, du_prev.vector)
             u_prev, u_new = u_new, u_prev
             dt_prev = step.dt
-            self.state = u_prev
+            self.solution = u_prev
+            self._march = (u_prev, w, du_prev, dt_prev)
             prof = self._profile(u_prev, step.index, step.t)
             if writer and any(abs(step.t - s) <= 1e-9 * max(1.0, s) for s in snapshots):
                 w.x.scatter_forward()

@@ -205,3 +205,27 @@ def test_mesh_convergence_at_the_instantaneous_modulus():
     (u4, s4), (u2, s2), (u1, s1) = errs
     assert u4 / u2 > 6 and u2 / u1 > 6, errs
     assert u1 < 1e-5 and s1 < 2e-5 and s4 > s2, errs
+
+
+@pytest.mark.parametrize("case, k", [("growth", 40), ("decay", 40), ("growth", 32)])
+def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
+    """state() after step k, then run(start=…) on a new solver: the same profiles, bit for
+    bit (the first factorisation is redone on the same matrix, so MUMPS's analysis and every
+    later factor are the same)."""
+    from fem.solver import create
+
+    cfg = load_config(None, ['solver="fem"', f'case="{case}"', "time.t_end=0.01",
+                             "output.snapshots=[0.0]"] + COARSE)
+    x = surface_grid(cfg.params.L, cfg.params.m, (), 5)
+    grid = TimeGrid.build(cfg.time, [0.0])
+    full, saved = [], None  # k = 32: the next step starts a block (iterated on its factor)
+    solver = create(cfg, x, grid)
+    for i, (t, prof) in enumerate(solver.run()):
+        full.append(prof)
+        if i == k:
+            saved = {"step": k, **solver.state()}
+    again = create(cfg, x, grid)
+    resumed = list(again.run(start=saved))
+    assert len(resumed) == len(full) - k - 1
+    for (t, prof), ref in zip(resumed, full[k + 1:]):
+        assert np.array_equal(prof.uy, ref.uy) and np.array_equal(prof.slope, ref.slope)

@@ -326,13 +326,47 @@ class FemSolver:
             self._release_iteration()
 
     def state(self) -> dict:
-        """The marching state after the last yielded step, rank-local arrays (checkpoints):
-        ``u_n``, the history ``w_n``, ``u_n − u_{n−1}`` and the last step."""
+        """The marching state after the last yielded step (checkpoints): ``u_n``, the history
+        ``w_n``, ``u_n − u_{n−1}`` and the last step — global arrays, the same on every rank,
+        keyed by the DOFs' (sub-space, x, y) so that a run resumes on another partition (the
+        mesh partitioner is not deterministic across runs) or another number of ranks."""
         if self._march is None:
             raise RuntimeError("state(): no step has been taken")
         u, w, du, dt_prev = self._march
-        return {"u": u.x.array.copy(), "w": w.x.array.copy(), "du": du.x.array.copy(),
-                "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
+        keys, local = self._dof_keys()
+        imap = self.W.dofmap.index_map
+        owned = local < imap.size_local * self.W.dofmap.index_map_bs  # ghosts may be stale
+        values = np.column_stack([f.x.array[local[owned]] for f in (u, w, du)])
+        all_keys = np.concatenate(self.comm.allgather(keys[owned]))
+        all_values = np.concatenate(self.comm.allgather(values))
+        order = np.lexsort(all_keys.T[::-1])
+        all_keys, all_values = all_keys[order], all_values[order]
+        return {"dof_keys": all_keys, "u": all_values[:, 0], "w": all_values[:, 1],
+                "du": all_values[:, 2], "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
+
+    def _dof_keys(self):
+        """``(sub-space id, x, y)`` of every local DOF of ``W`` (owned and ghost), rounded to
+        1e-12, and their local indices: a name for each DOF that no partition changes."""
+        if getattr(self, "_keys", None) is None:
+            keys, local = [], []
+            for sid, sub in enumerate((self.W.sub(0).sub(0), self.W.sub(0).sub(1), self.W.sub(1))):
+                S, to_W = sub.collapse()
+                xy = S.tabulate_dof_coordinates()[: len(to_W), :2]
+                keys.append(np.column_stack([np.full(len(to_W), float(sid)), np.round(xy, 12)]))
+                local.append(np.asarray(to_W))
+            self._keys = (np.concatenate(keys), np.concatenate(local))
+        return self._keys
+
+    def _restore(self, start: dict, functions) -> None:
+        """Put a checkpoint's global arrays into this partition's local DOFs."""
+        keys, local = self._dof_keys()
+        table = {tuple(k): i for i, k in enumerate(np.asarray(start["dof_keys"]))}
+        try:
+            rows = np.array([table[tuple(k)] for k in keys])
+        except KeyError as exc:
+            raise SolverError(f"checkpoint does not match this mesh (DOF at {exc} missing)") from None
+        for f, name in zip(functions, ("u", "w", "du")):
+            f.x.array[local] = np.asarray(start[name])[rows]  # owned and ghost: all consistent
 
     def _release_iteration(self):
         """Destroy the GMRES solver and its python preconditioner now: left to interpreter
@@ -406,8 +440,7 @@ class FemSolver:
             done = 0
         else:
             done = int(start["step"])
-            for f, key in ((u_prev, "u"), (w, "w"), (du_prev, "du")):
-                f.x.array[:] = start[key]
+            self._restore(start, (u_prev, w, du_prev))
             dt_prev = float(np.asarray(start["dt_prev"]).ravel()[0]) or None
             # MUMPS analyses the first matrix it factorises and reuses that analysis: analyse
             # the same matrix as the uninterrupted run did, so every later factor is the same

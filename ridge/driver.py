@@ -115,15 +115,18 @@ def _write_sweep_table(out: Path, keys, combos, summaries) -> None:
 
 
 RUN_FILE = "run.json"
-CHECKPOINT = "checkpoint.rank{rank}of{size}.npz"
+CHECKPOINT = "checkpoint.npz"
 
 
 def _checkpoint_path(out: Path) -> Path:
-    return out / CHECKPOINT.format(rank=mpi.rank(), size=mpi.size())
+    return out / CHECKPOINT
 
 
 def _write_checkpoint(out: Path, step: int, t: float, profile, state: dict) -> None:
-    """Rank-local solver state after ``step`` (every rank writes its own file, atomically)."""
+    """The solver state after ``step`` — global, the same on every rank (the solver's
+    ``state()`` contract) — written by rank 0, atomically."""
+    if not mpi.is_root():
+        return
     path = _checkpoint_path(out)
     tmp = path.with_name(f".{path.name}.tmp.npz")
     np.savez(tmp, _step=step, _t=t, _x=profile.x, _ux=profile.ux, _uy=profile.uy,
@@ -182,7 +185,8 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
     columns = history_columns(config)
     start, rows = _resume_point(config, out, columns) if resume else (None, [])
     solver = create_solver(config, x, grid, fields_dir)  # may reject its own settings
-    can_checkpoint = grid is not None and hasattr(solver, "state") and config.output.checkpoint_every > 0
+    can_checkpoint = (grid is not None and callable(getattr(solver, "state", None))
+                      and config.output.checkpoint_every > 0)
 
     _make_dir(out)
     if not resume:
@@ -232,12 +236,9 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
     bar.close()
     history.close()
     profiles.close()
-    if mpi.is_root():
-        for stale in out.glob("checkpoint.rank*.npz"):
-            stale.unlink()
     if mpi.size() > 1:
-        mpi.comm().barrier()
-    if mpi.rank() != 0 and _checkpoint_path(out).exists():
+        mpi.comm().barrier()  # every rank has read the checkpoint before it goes
+    if mpi.is_root() and _checkpoint_path(out).exists():
         _checkpoint_path(out).unlink()
 
     summary = {

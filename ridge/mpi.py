@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
-__all__ = ["comm", "rank", "size", "is_root", "abort_all"]
+__all__ = ["comm", "rank", "size", "is_root", "abort_all", "launched"]
+
+#: environment variables an MPI launcher (OpenMPI, MPICH/Hydra, PMIx) sets in every rank
+_LAUNCH_VARS = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS")
+
+
+def launched() -> bool:
+    """True under mpirun/mpiexec: then mpi4py must be imported before asking for the rank."""
+    return any(v in os.environ for v in _LAUNCH_VARS)
 
 
 def comm():
@@ -16,13 +25,18 @@ def comm():
     return MPI.COMM_WORLD
 
 
+def _world():
+    # a serial run never pays for MPI_Init; a launched one must not guess its rank
+    return comm() if ("mpi4py" in sys.modules or launched()) else None
+
+
 def rank() -> int:
-    c = comm() if "mpi4py" in sys.modules else None
+    c = _world()
     return 0 if c is None else c.rank
 
 
 def size() -> int:
-    c = comm() if "mpi4py" in sys.modules else None
+    c = _world()
     return 1 if c is None else c.size
 
 

@@ -18,6 +18,10 @@ returned object has
 
 A solver that fails mid-run raises :class:`SolverError` naming the step and time; everything
 yielded before stays valid and is kept by the driver.
+
+Optionally, for checkpoints: ``state() -> dict[str, ndarray]`` — the marching state after the
+last yielded step, global and identical on every rank (rank 0 writes it) — and
+``run(start=...)`` with ``start = {"step": k, **state}`` yielding only the steps after ``k``.
 """
 
 from __future__ import annotations

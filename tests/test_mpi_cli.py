@@ -55,3 +55,22 @@ def test_an_error_on_one_rank_ends_all_ranks(tmp_path):
     assert r.returncode != 0
     assert "injected fault on rank 1 at step 3" in r.stderr
     assert (tmp_path / "f" / "history.csv.part").exists()  # the finished steps are kept
+
+
+def test_a_crashed_parallel_run_resumes_on_any_number_of_ranks(tmp_path):
+    """The FEM checkpoint is global (keyed by DOF coordinates), so a run crashed on two ranks
+    resumes on two (another partition: the partitioner is not deterministic) or on one, and
+    ends with the uninterrupted numbers to solver round-off (measured 1e-12 absolute)."""
+    args = ARGS + ["--set", "time.t_end=0.05", "--set", "output.snapshots=[0.0]",
+                   "--set", "output.checkpoint_every=40"]
+    ref = tmp_path / "ref"
+    assert mpirun(2, args + ["--out", str(ref)]).returncode == 0
+    _, b = table(ref / "history.csv")
+    for n in (2, 1):
+        cut = tmp_path / f"cut{n}"
+        r = mpirun(2, args + ["--out", str(cut)], env={"RIDGE_INJECT_FAULT": "0:130"})
+        assert r.returncode != 0 and (cut / "checkpoint.npz").exists()
+        r = mpirun(n, args + ["--out", str(cut), "--resume"])
+        assert r.returncode == 0, r.stderr[-3000:]
+        _, a = table(cut / "history.csv")
+        assert a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-10)

@@ -31,7 +31,7 @@ def test_crash_keeps_steps_and_resume_reproduces_the_run(tmp_path, monkeypatch, 
     part = (cut / "history.csv.part").read_text().splitlines()
     assert len(part) == 1 + 130  # header + steps 0…129, every finished step
     assert not (cut / "history.csv").exists() and not (cut / "summary.json").exists()
-    assert (cut / "checkpoint.rank0of1.npz").exists()
+    assert (cut / "checkpoint.npz").exists()
     monkeypatch.delenv("RIDGE_INJECT_FAULT")
     assert main(["run", str(GROWTH), "--out", str(cut), *ARGS, *solver, "--resume"]) == 0
     for name in ("history.csv", "profiles.csv"):

@@ -29,8 +29,8 @@ import numpy as np
 import pytest
 
 pytestmark = pytest.mark.fem
-pytest.importorskip("dolfinx")
-pytest.importorskip("gmsh")
+import dolfinx  # noqa: E402,F401  (installed by scripts/bootstrap.sh: a missing one is a failure)
+import gmsh  # noqa: E402,F401
 
 from exact.solver import FourierLayer  # noqa: E402
 from ridge.config import load_config  # noqa: E402

@@ -45,8 +45,7 @@ def _run(tmp_path, n, overrides=()):
     cmd = [sys.executable, __file__, str(out), *overrides]
     if n > 1:
         mpirun = shutil.which("mpirun")
-        if mpirun is None:
-            pytest.skip("mpirun not found")
+        assert mpirun is not None, "mpirun not found (OpenMPI comes with python3-dolfinx)"
         cmd = [mpirun, "-n", str(n), *cmd]
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1",
@@ -60,7 +59,6 @@ def _run(tmp_path, n, overrides=()):
 @pytest.mark.fem
 @pytest.mark.parametrize("case", ["growth", "decay"])
 def test_serial_equals_two_ranks(tmp_path, case):
-    pytest.importorskip("dolfinx")
     serial = _run(tmp_path, 1, [f'case="{case}"'])
     parallel = _run(tmp_path, 2, [f'case="{case}"'])
     assert serial.shape == parallel.shape

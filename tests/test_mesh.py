@@ -10,8 +10,8 @@ from ridge.config import load_config
 from ridge.schema import ConfigError, parse_section
 
 pytestmark = pytest.mark.fem
-gmsh = pytest.importorskip("gmsh")
-MPI = pytest.importorskip("mpi4py.MPI")
+import gmsh  # noqa: E402  (installed by scripts/bootstrap.sh: a missing one is a failure)
+from mpi4py import MPI  # noqa: E402
 
 
 def _build(tmp_path, **kw):

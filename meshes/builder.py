@@ -174,6 +174,10 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     error = comm.bcast(error, root=0)
     if error:
         raise RuntimeError(error)
+    if rank == 0:  # what the run actually used, for summary.json: the file's content hash
+        import hashlib
+        info["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    info["sha256"] = comm.bcast(info.get("sha256"), root=0)
 
     t0 = time.perf_counter()
     groups = None

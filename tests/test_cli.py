@@ -147,3 +147,17 @@ def test_validity_warnings_short_layer_and_steep_slope(tmp_path):
     fine = tmp_path / "fine"
     assert main(["run", str(GROWTH), "--out", str(fine), "--set", "case=static", "--quiet"]) == 0
     assert json.loads((fine / "summary.json").read_text())["warnings"] == []
+
+
+@pytest.mark.fem
+def test_two_identical_fem_runs_write_identical_csvs_and_record_the_mesh(tmp_path):
+    """Reproducible: same config, same mesh (its sha256 in summary.json), same bytes."""
+    args = ["--set", "solver=fem", "--set", "time.t_end=0.05", "--set", "output.snapshots=[0.0, 0.05]",
+            "--set", "output.fields=false", "--quiet"]
+    for name in ("a", "b"):
+        assert main(["run", str(GROWTH), "--out", str(tmp_path / name), *args]) == 0
+    for name in ("history.csv", "profiles.csv"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    s = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert len(s["solver_info"]["mesh"]["sha256"]) == 64
+    assert {"fenics-dolfinx", "petsc4py", "gmsh", "numpy", "ridge"} <= set(s["versions"])

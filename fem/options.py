@@ -26,6 +26,8 @@ class FemOptions:
                                       range=Range(1e-15, 1e-6))
     mumps_ordering: str = setting("auto", "MUMPS ordering ICNTL(7)",
                                   choices=("auto", "amd", "amf", "scotch", "pord", "metis", "qamd"))
+    mumps_workspace_percent: int = setting(200, "MUMPS ICNTL(14): work space added to the "
+                                           "analysis estimate, percent", range=Range(20, 100000))
     slope: str = setting("quartic", "top derivatives: 'element' (of the P2 edge) or 'quartic' "
                          "(recovered from the 5 nearest top nodes, see fem.sampling)",
                          choices=("quartic", "element"))

@@ -205,13 +205,17 @@ class FemSolver:
             pc.setType("lu")
         pc.setFactorSolverType("mumps")
         ksp.setOperators(self.A)
+        # MUMPS controls reach the factor only through the options database
+        prefix = f"ridge_fem_{id(self)}_"
+        ksp.setOptionsPrefix(prefix)
         if self.options.mumps_ordering != "auto":
-            # MUMPS controls reach the factor only through the options database
-            prefix = f"ridge_fem_{id(self)}_"
-            ksp.setOptionsPrefix(prefix)
             orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
             PETSc.Options()[f"{prefix}mat_mumps_icntl_7"] = orders[self.options.mumps_ordering]
-            ksp.setFromOptions()
+        # ICNTL(14): extra work space over the analysis' estimate. The analysis is done once,
+        # for the first matrix; LDLᵀ pivoting of later ones (μ from G + G1 down to G) can need
+        # more: MUMPS failed with INFOG(1) = −9 at G = 0.01 with its default 20 %.
+        PETSc.Options()[f"{prefix}mat_mumps_icntl_14"] = self.options.mumps_workspace_percent
+        ksp.setFromOptions()
         self.ksp = ksp
         self._pc = pc
         self._mu = None

@@ -229,3 +229,18 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     assert len(resumed) == len(full) - k - 1
     for (t, prof), ref in zip(resumed, full[k + 1:]):
         assert np.array_equal(prof.uy, ref.uy) and np.array_equal(prof.slope, ref.slope)
+
+
+def test_soft_layer_long_growth_does_not_exhaust_mumps_workspace():
+    """G = 0.01: the moduli of the blocks span G + G1 = 100 down to ~G; the LDLᵀ pivoting of
+    the late matrices outgrew MUMPS's default work space (INFOG(1) = −9 at t ≈ 0.55) before
+    ICNTL(14) was raised (with 20 % this case fails at step 57: checked). A few big steps
+    reproduce it in seconds."""
+    cfg = load_config(None, ['solver="fem"', "material.G=0.01", "time.t_end=1.0",
+                             "time.dt_first=1e-6", "time.steps_per_block=4", "time.dt_max=0.05",
+                             "output.snapshots=[0.0]", "output.fields=false"])
+    from fem.solver import create
+    from ridge.driver import sample_points, time_grid
+    solver = create(cfg, sample_points(cfg), time_grid(cfg))
+    rows = [t for t, _ in solver.run()]
+    assert rows[-1] == 1.0

@@ -36,3 +36,22 @@ def test_bad_study_is_exit_2(tmp_path, capsys):
     study.write_text('[study]\nbase = "configs/growth.toml"\nvary = "time.steps_per_block"\nvalues = [8]\n')
     assert main(["converge", str(study)]) == 2
     assert "values" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("solver, extra", [
+    ("bem", ['"bem.top=200"', '"bem.base=100"', '"bem.ends=25"']),
+    pytest.param("fem", ['"mesh.rate=0.5"', '"mesh.h_max=1.0"', '"output.fields=false"'],
+                 marks=pytest.mark.fem),
+])
+def test_time_order_of_the_solvers(tmp_path, solver, extra):
+    """FEM and BEM time refinement against their own finest level (the spatial error cancels
+    on a fixed mesh/layout): the second-order recursion shows order 2 (observed > 2 − 0.1)."""
+    study = tmp_path / "dt.toml"
+    sets = ", ".join([f'"solver={solver}"', '"time.t_end=0.5"', '"output.snapshots=[0.0]"', *extra])
+    study.write_text(
+        f'[study]\nbase = "configs/growth.toml"\nset = [{sets}]\n'
+        'vary = "time.steps_per_block"\nvalues = [4, 8, 16, 32, 64]\nh = "inverse"\n'
+        'against = "finest"\nfit_levels = 3\nexpected_order = 2.0\n')
+    assert main(["converge", str(study), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    result = json.loads((tmp_path / "o" / "orders.json").read_text())
+    assert result["observed_order"]["uy_max"] > 2.0 - 0.1, result["levels"]

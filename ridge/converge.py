@@ -9,6 +9,9 @@ A study file names a base run config, the key it refines and its values::
     values = [1e-4, 5e-5, 2e-5, 1e-5]    # coarse to fine (a list per level when vary is a list)
     h = "value"                          # refinement parameter from the (first) value: value | inverse
     against = "exact"                    # exact (same config, solver = fourier) | finest level
+                                         # | exact-recursion (the exact modes marched by the
+                                         #   solvers' own time recursion on the same grid: the
+                                         #   reference for a spatial study of a history)
     x_axis = "dofs"                      # abscissa of the plot: "h" or a summary solver_info key
     observables = ["uy_max", "slope_at_0.01", "slope_at_1"]
     fit_levels = 3                       # observed order: least squares over the finest levels
@@ -63,8 +66,9 @@ def _load_study(path: Path) -> dict:
         raise ConfigError(f"[study] values = {study['values']!r}: must be a list of at least 2 values")
     if study.get("h", "value") not in ("value", "inverse"):
         raise ConfigError(f"[study] h = {study['h']!r}: must be value or inverse")
-    if study.get("against", "exact") not in ("exact", "finest"):
-        raise ConfigError(f"[study] against = {study['against']!r}: must be exact or finest")
+    if study.get("against", "exact") not in ("exact", "exact-recursion", "finest"):
+        raise ConfigError(f"[study] against = {study['against']!r}: must be exact, "
+                          "exact-recursion or finest")
     fit = study.get("fit_levels", 3)
     if isinstance(fit, bool) or not isinstance(fit, int) or not 2 <= fit <= len(study["values"]):
         raise ConfigError(f"[study] fit_levels = {fit!r}: must be an integer in [2, {len(study['values'])}]")
@@ -129,8 +133,12 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False) ->
         runs.append(load_run(scratch / f"level{i}"))
         if not quiet:
             print(f"converge {name}: {', '.join(keys)} = {v} done in {walls[-1]:.1f} s", flush=True)
-    if study.get("against", "exact") == "exact":
+    against = study.get("against", "exact")
+    if against.startswith("exact"):
         ref_cfg = levels[-1][1].replace(solver="fourier", sections={})
+        if against == "exact-recursion":
+            from exact.options import FourierOptions
+            ref_cfg = ref_cfg.replace(sections={"fourier": FourierOptions(time="recursion")})
         run_single(ref_cfg, scratch / "exact", force=True, progress=False)
         ref = load_run(scratch / "exact")
         compared = list(zip([lv[0] for lv in levels], runs, walls))

@@ -110,7 +110,7 @@ class Panel:
             self.solvers.append(solver)
         color = f"C{self.series.index(series) % 10}"
         self.ax.plot(x, y, color=color, **SOLVER_STYLE[solver])
-        self.rows += [f"{solver},{series},{a!r},{b!r}" for a, b in zip(x, y)]
+        self.rows += [f"{solver},{series},{a:.10g},{b:.10g}" for a, b in zip(x, y)]
 
     def save(self, out: Path):
         from matplotlib.lines import Line2D

@@ -89,7 +89,7 @@ def main(argv=None) -> int:
                                    "uy_max_error": uy_error(bem, exact),
                                    "solver_info": summaries[0]["solver_info"]}
     # ... and at 1000 equal steps (dt = 1e-3), with the history sum as eq. 10 is written
-    steps1000 = ["time.t_end=1", "time.dt_first=1e-3", "time.dt_max=1e-3",
+    steps1000 = ["time.t_end=1", "time.dt_first=1e-3", "time.dt_max=1e-3", "output.snapshots=[0.0]",
                  "time.steps_per_block=1000", "time.block_growth=1"]
     march = {}
     for method in ("recursion", "history", "history-kernel"):

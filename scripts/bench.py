@@ -42,6 +42,18 @@ def run(name: str, sets: list[str]):
     return time.perf_counter() - t0, summary, load_run(out)
 
 
+def validate(set_lists) -> None:
+    """Reject a bad setting before any long run starts (config and the solvers' own checks)."""
+    from bem_reference.geometry import check_layout
+    from meshes.options import check_against_load
+    for sets in set_lists:
+        cfg = parse_config(apply_overrides(BASE, COMMON + sets))
+        if cfg.solver == "fem":
+            check_against_load(cfg.section("mesh"), cfg.params.m, cfg.params.L)
+        if cfg.solver == "bem":
+            check_layout(cfg.section("bem"), cfg.params.m, cfg.params.L)
+
+
 def uy_error(r, exact) -> float:
     a, e = r.history["uy_max"], exact.history["uy_max"]
     return float(np.max(np.abs(a / e - 1)))
@@ -63,6 +75,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     result: dict = {"case": "paper growth: G=0.1, G1=100, gamma=0.2, m=1e-4, L=50, t_end=6",
                     "repeats": args.repeats}
+    validate([["solver=fem"], ["solver=bem"]])
 
     # exact: the reference on the default grid, and its own cost
     walls, _, exact = timed("exact", ["solver=fourier"], args.repeats)
@@ -108,7 +121,7 @@ def main(argv=None) -> int:
 
     # accuracy–cost ladders: (label, settings); each level refines space and time together
     fem_ladder = [
-        ("h_min 1e-4, rate 0.4, h_max 1, 8/block", ["mesh.h_min=1e-4", "mesh.rate=0.4", "mesh.h_max=1.0", "time.steps_per_block=8"]),
+        ("h_min 5e-5, rate 0.4, h_max 1, 8/block", ["mesh.h_min=5e-5", "mesh.rate=0.4", "mesh.h_max=1.0", "time.steps_per_block=8"]),
         ("h_min 4e-5, rate 0.3, h_max 0.7, 16/block", ["mesh.h_min=4e-5", "mesh.rate=0.3", "mesh.h_max=0.7", "time.steps_per_block=16"]),
         ("defaults", []),
         ("h_min 1e-5, rate 0.12, h_max 0.35, 64/block", ["mesh.h_min=1e-5", "mesh.rate=0.12", "mesh.h_max=0.35", "time.steps_per_block=64"]),
@@ -123,6 +136,8 @@ def main(argv=None) -> int:
     ]
     if args.quick:
         fem_ladder, bem_ladder = fem_ladder[:-1], bem_ladder[:-1]
+    validate([[f"solver={solver}"] + sets for solver, ladder in (("fem", fem_ladder), ("bem", bem_ladder))
+              for _, sets in ladder])
     curves = {}
     for solver, ladder in (("fem", fem_ladder), ("bem", bem_ladder)):
         pts = []

@@ -302,7 +302,6 @@ class ValidityWatch:
             r = float(max(np.max(np.abs(profile.uy[near])), np.max(np.abs(profile.ux[near]))) / h)
             if r > self.end_ratio:
                 self.end_ratio, self.at_end = r, t
-        self._t = t
 
     def warnings(self) -> list[str]:
         out = []

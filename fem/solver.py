@@ -452,6 +452,9 @@ class FemSolver:
 
         order = self.config.time.order
         iterate = self.options.block_start == "iterate"
+        T = self.info["timings"]
+        for key in ("rhs", "internal_variable", "fields_output"):
+            T.setdefault(key, 0.0)
         for step in self.grid.steps():
             if step.index <= done:
                 continue
@@ -469,30 +472,36 @@ class FemSolver:
                 else:
                     self._factorise(mu, step.index, step.t)
             # history e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1})
+            t_h = time.perf_counter()
             w.vector.copy(hist)
             hist.axpby(-G1 * z.b_new, z.decay, u_prev.vector)
             if z.b_old != 0.0:
                 hist.axpy(G1 * z.b_old, du_prev.vector)
             set_rhs(line_force(self.case, p.gamma, step.t), hist)
+            T["rhs"] += time.perf_counter() - t_h
             if iterated:
                 self._solve_iterated(mu, rhs, u_new, step.index, step.t)
             else:
                 self._solve(rhs, u_new, step.index, step.t)
             # w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]
+            t_h = time.perf_counter()
             w.vector.scale(z.decay)
             if z.b_old != 0.0:
                 w.vector.axpy(G1 * z.b_old, du_prev.vector)
             u_new.vector.copy(du_prev.vector)
             du_prev.vector.axpy(-1.0, u_prev.vector)
             w.vector.axpy(G1 * z.b_new, du_prev.vector)
+            T["internal_variable"] += time.perf_counter() - t_h
             u_prev, u_new = u_new, u_prev
             dt_prev = step.dt
             self.solution = u_prev
             self._march = (u_prev, w, du_prev, dt_prev)
             prof = self._profile(u_prev, step.index, step.t)
             if writer and any(abs(step.t - s) <= 1e-9 * max(1.0, s) for s in snapshots):
+                t_h = time.perf_counter()
                 w.x.scatter_forward()
                 writer.write(u_prev, w, step.t)
+                T["fields_output"] += time.perf_counter() - t_h
             self.info["timings"]["run"] = time.perf_counter() - t_run
             yield step.t, prof
         self.info["timings"]["run"] = time.perf_counter() - t_run

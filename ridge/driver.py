@@ -206,6 +206,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         d = start[1]
         last = Profile(d.pop("_x"), d.pop("_ux"), d.pop("_uy"), d.pop("_slope"), d.pop("_dux"))
         d.pop("_t")
+    t_observe = t_output = 0.0
     try:
         stream = solver.run(start={"step": start[0], **start[1]}) if start else solver.run()
         step0 = start[0] + 1 if start else 0
@@ -213,7 +214,9 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
             _fault_injection(step)
             if not profile.finite():
                 raise SolverError("non-finite displacement", step=step, t=t)
+            t0 = time.perf_counter()
             obs = observe(profile, probes)
+            t1 = time.perf_counter()
             row = {"t": t, **obs}
             history.write(row)
             rows.append(row)
@@ -225,6 +228,8 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
             validity.see(t, profile)
             if can_checkpoint and step > 0 and step % config.output.checkpoint_every == 0:
                 _write_checkpoint(out, step, t, profile, solver.state())
+            t_observe += t1 - t0
+            t_output += time.perf_counter() - t1
             bar.update(t)
     except SolverError as exc:
         error = exc
@@ -268,6 +273,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
     summary["solver_info"] = getattr(solver, "info", {})
     summary["warnings"] = warnings + list(summary["solver_info"].get("warnings", [])) + validity.warnings()
     summary["validity"] = validity.as_dict()
+    summary["driver_seconds"] = {"observables": t_observe, "output_and_checkpoints": t_output}
     summary["wall_seconds"] = time.perf_counter() - wall0
     write_json(out / "summary.json", summary)
     if error is not None:

@@ -87,7 +87,10 @@ def main(argv=None) -> int:
     keys = summaries[0]["solver_info"].get("timings", {}).keys()
     breakdown = {k: statistics.median(s["solver_info"]["timings"][k] for s in summaries) for k in keys}
     info = summaries[0]["solver_info"]
+    driver = {k: statistics.median(s["driver_seconds"][k] for s in summaries)
+              for k in summaries[0]["driver_seconds"]}
     result["fem"] = {"wall_median_s": statistics.median(walls), "walls": walls,
+                     "driver_breakdown_s": driver,
                      "uy_max_error": uy_error(fem, exact), "dofs": info.get("dofs"),
                      "factorisations": info.get("factorisations"), "solves": info.get("solves"),
                      "breakdown_s": breakdown}
@@ -197,6 +200,7 @@ def print_table(r):
         print(f"BEM 1000 steps, {m:15s}: march {d['march_s']:.2f} s, {d['slower_than_recursion']:.1f}x "
               f"the recursion, answers within {d['max_rel_diff']:.1e}")
     print("FEM breakdown (s): " + ", ".join(f"{k} {v:.3f}" for k, v in r["fem"]["breakdown_s"].items()))
+    print("driver (s): " + ", ".join(f"{k} {v:.3f}" for k, v in r["fem"]["driver_breakdown_s"].items()))
     print("wall needed for accuracy (s): " + ", ".join(
         f"{k}: {'—' if v is None else format(v, '.2f')}" for k, v in r["wall_for_accuracy_s"].items()))
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ridge.schema import ConfigError
+from ridge.schema import ConfigError, parse_section
 from ridge.timegrid import TimeGrid, TimeSettings
 
 
@@ -43,14 +43,9 @@ def test_steps_report_block_starts():
     (dict(block_growth=0.5), "block_growth"), (dict(order=3), "order"),
 ])
 def test_bad_settings_name_the_key(kw, key):
+    """Through the loader, as a config file is read: ranges and cross-field checks alike."""
     with pytest.raises(ConfigError, match=key):
-        TimeSettings(**kw) if key not in ("t_end", "steps_per_block", "block_growth", "order") \
-            else _parse(kw)
-
-
-def _parse(kw):
-    from ridge.schema import parse_section
-    return parse_section(TimeSettings, "time", kw)
+        parse_section(TimeSettings, "time", kw)
 
 
 def test_snapshot_past_the_end_is_refused():

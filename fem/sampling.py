@@ -33,6 +33,8 @@ import numpy as np
 import scipy.sparse as sp
 from mpi4py import MPI
 
+from . import compat
+
 __all__ = ["TopSampler"]
 
 FIELDS = ("ux", "uy", "slope", "dux")
@@ -73,8 +75,7 @@ class TopSampler:
         f2c = mesh.topology.connectivity(tdim - 1, tdim)
         n_owned_cells = mesh.topology.index_map(tdim).size_local
 
-        V, V_to_W = W.sub(0).collapse()
-        V_to_W = np.asarray(V_to_W)
+        V, V_to_W = compat.collapse(W.sub(0))
         node_xy = V.tabulate_dof_coordinates()[:, :2]
         bs = V.dofmap.index_map_bs
         span = comm.allreduce(float(np.ptp(mesh.geometry.x[:, 0])) if len(mesh.geometry.x)

@@ -52,7 +52,8 @@ it is integrated directly, not by superposition.
 Output: the top-surface profile from :class:`fem.sampling.TopSampler` (the P2 trace gathered on
 every rank, derivatives recovered from the five nearest top nodes), identical on all ranks;
 ParaView fields (``u`` P2, ``p`` P1, the Maxwell-arm stress ``2h = 2ε(w)`` in DG1) at the
-snapshot times through ``VTKFile`` (this dolfinx build has no ADIOS2).
+snapshot times, through VTX/ADIOS2 (``.bp``) where dolfinx has ADIOS2, else ``VTKFile``
+(``.pvd``). The differences between dolfinx releases live in :mod:`fem.compat`.
 """
 
 from __future__ import annotations
@@ -72,6 +73,9 @@ from ridge.parameters import Case
 from ridge.solvers import SolverError
 from ridge.timegrid import TimeGrid
 from ridge.zener import JUMP, zener_step
+
+from . import compat
+from .compat import petsc_vec
 
 __all__ = ["create", "FemSolver"]
 
@@ -135,12 +139,9 @@ class FemSolver:
         self.info["min_angle_deg"] = minfo["min_angle_deg"]
 
         t0 = time.perf_counter()
-        cell = mesh.ufl_cell()
-        P2 = ufl.VectorElement("Lagrange", cell, 2)
-        P1 = ufl.FiniteElement("Lagrange", cell, 1)
-        W = fem.FunctionSpace(mesh, ufl.MixedElement([P2, P1]))
+        W = compat.taylor_hood_space(mesh, 2)  # P2 vector × P1
         self.W = W
-        V, _ = W.sub(0).collapse()
+        V, _ = compat.collapse(W.sub(0))
         self.V = V
         self.info["dofs"] = int(W.dofmap.index_map.size_global * W.dofmap.index_map_bs)
 
@@ -173,13 +174,13 @@ class FemSolver:
 
         t0 = time.perf_counter()
         self.K = fpetsc.create_matrix(a_pattern)
-        fpetsc.assemble_matrix(self.K, self._k_form, bcs=self.bcs, diagonal=0.0)
+        compat.assemble_matrix(self.K, self._k_form, bcs=self.bcs, diagonal=0.0)
         self.K.assemble()
         self.A_base = fpetsc.create_matrix(a_pattern)
-        fpetsc.assemble_matrix(self.A_base, self._b_form, bcs=self.bcs, diagonal=1.0)
+        compat.assemble_matrix(self.A_base, self._b_form, bcs=self.bcs, diagonal=1.0)
         self.A_base.assemble()
         self.A = self.A_base.duplicate(copy=True)
-        self.F1 = fpetsc.create_vector(f_compiled)
+        self.F1 = compat.create_vector(W)
         with self.F1.localForm() as loc:
             loc.set(0.0)
         fpetsc.assemble_vector(self.F1, f_compiled)
@@ -258,7 +259,7 @@ class FemSolver:
 
         t0 = time.perf_counter()
         try:
-            self.ksp.solve(rhs, out.vector)
+            self.ksp.solve(rhs, petsc_vec(out))
         except PETSc.Error as exc:
             raise SolverError(f"MUMPS solve failed ({self._mumps_info()}; {exc})", step, t) from None
         reason = self.ksp.getConvergedReason()
@@ -292,7 +293,7 @@ class FemSolver:
         ksp = self._ksp_iter
         ksp.setOperators(self.A_iter)
         try:
-            ksp.solve(rhs, out.vector)
+            ksp.solve(rhs, petsc_vec(out))
         except PETSc.Error as exc:
             raise SolverError(f"MUMPS solve failed ({self._mumps_info()}; {exc})", step, t) from None
         reason = ksp.getConvergedReason()
@@ -354,10 +355,10 @@ class FemSolver:
         if getattr(self, "_keys", None) is None:
             keys, local = [], []
             for sid, sub in enumerate((self.W.sub(0).sub(0), self.W.sub(0).sub(1), self.W.sub(1))):
-                S, to_W = sub.collapse()
+                S, to_W = compat.collapse(sub)
                 xy = S.tabulate_dof_coordinates()[: len(to_W), :2]
                 keys.append(np.column_stack([np.full(len(to_W), float(sid)), np.round(xy, 12)]))
-                local.append(np.asarray(to_W))
+                local.append(to_W)
             self._keys = (np.concatenate(keys), np.concatenate(local))
         return self._keys
 
@@ -428,12 +429,12 @@ class FemSolver:
 
             # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + G1; history e w − G1 u_prev = −G1 u_prev
             self._factorise(G + G1 * JUMP.b_new, 0, 0.0)
-            w.vector.copy(hist)
-            hist.axpby(-G1, 1.0, u_prev.vector)
+            petsc_vec(w).copy(hist)
+            hist.axpby(-G1, 1.0, petsc_vec(u_prev))
             set_rhs(line_force(self.case, p.gamma, 0.0), hist)
             self._solve(rhs, u_new, 0, 0.0)
-            w.vector.axpy(G1, u_new.vector)
-            w.vector.axpy(-G1, u_prev.vector)
+            petsc_vec(w).axpy(G1, petsc_vec(u_new))
+            petsc_vec(w).axpy(-G1, petsc_vec(u_prev))
             w.x.scatter_forward()
             u_prev, u_new = u_new, u_prev
             self._march = (u_prev, w, du_prev, dt_prev)
@@ -473,10 +474,10 @@ class FemSolver:
                     self._factorise(mu, step.index, step.t)
             # history e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1})
             t_h = time.perf_counter()
-            w.vector.copy(hist)
-            hist.axpby(-G1 * z.b_new, z.decay, u_prev.vector)
+            petsc_vec(w).copy(hist)
+            hist.axpby(-G1 * z.b_new, z.decay, petsc_vec(u_prev))
             if z.b_old != 0.0:
-                hist.axpy(G1 * z.b_old, du_prev.vector)
+                hist.axpy(G1 * z.b_old, petsc_vec(du_prev))
             set_rhs(line_force(self.case, p.gamma, step.t), hist)
             T["rhs"] += time.perf_counter() - t_h
             if iterated:
@@ -485,12 +486,12 @@ class FemSolver:
                 self._solve(rhs, u_new, step.index, step.t)
             # w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]
             t_h = time.perf_counter()
-            w.vector.scale(z.decay)
+            petsc_vec(w).scale(z.decay)
             if z.b_old != 0.0:
-                w.vector.axpy(G1 * z.b_old, du_prev.vector)
-            u_new.vector.copy(du_prev.vector)
-            du_prev.vector.axpy(-1.0, u_prev.vector)
-            w.vector.axpy(G1 * z.b_new, du_prev.vector)
+                petsc_vec(w).axpy(G1 * z.b_old, petsc_vec(du_prev))
+            petsc_vec(u_new).copy(petsc_vec(du_prev))
+            petsc_vec(du_prev).axpy(-1.0, petsc_vec(u_prev))
+            petsc_vec(w).axpy(G1 * z.b_new, petsc_vec(du_prev))
             T["internal_variable"] += time.perf_counter() - t_h
             u_prev, u_new = u_new, u_prev
             dt_prev = step.dt
@@ -521,43 +522,46 @@ class _FactorisationPC:
 
 class _FieldWriter:
     """ParaView fields at the snapshots: ``u`` (P2, written as it is), ``p`` (P1) and the
-    Maxwell-arm stress ``2h = 2ε(w)`` interpolated into DG1 (exact: ε of P2 is DG1)."""
+    Maxwell-arm stress ``2h = 2ε(w)`` interpolated into DG1 (exact: ε of P2 is DG1); one
+    file series each (:func:`fem.compat.field_writer`: VTX/ADIOS2 ``.bp`` where dolfinx has
+    ADIOS2, else VTK ``.pvd``)."""
 
     def __init__(self, solver: FemSolver):
         import ufl
-        from dolfinx import fem, io
+        from dolfinx import fem
 
         self.solver = solver
         mesh, W = solver.mesh, solver.W
         d = solver.fields_dir
         d.mkdir(parents=True, exist_ok=True)
-        self.V, self._V_to_W = W.sub(0).collapse()
-        self.Q, self._Q_to_W = W.sub(1).collapse()
-        T = fem.FunctionSpace(mesh, ufl.TensorElement("DG", mesh.ufl_cell(), 1))
+        self.V, self._V_to_W = compat.collapse(W.sub(0))
+        self.Q, self._Q_to_W = compat.collapse(W.sub(1))
+        T = compat.tensor_dg_space(mesh, 1)
         self.u = fem.Function(self.V, name="u")
         self.p = fem.Function(self.Q, name="p")
         self.h2 = fem.Function(T, name="maxwell_stress_2h")
         self._wu = fem.Function(self.V)
         self._expr = fem.Expression(2 * ufl.sym(ufl.grad(self._wu)),
-                                    T.element.interpolation_points())
+                                    compat.interpolation_points(T))
         comm = mesh.comm
-        self.files = {"u": io.VTKFile(comm, str(d / "u.pvd"), "w"),
-                      "p": io.VTKFile(comm, str(d / "p.pvd"), "w"),
-                      "h": io.VTKFile(comm, str(d / "maxwell_stress.pvd"), "w")}
+        self.files = {key: compat.field_writer(comm, d, name, [f])
+                      for key, name, f in (("u", "u", self.u), ("p", "p", self.p),
+                                           ("h", "maxwell_stress", self.h2))}
         self.times: list[float] = []
+        self.solver.info["fields"] = {"dir": str(d), "format": self.files["u"].format,
+                                      "files": {k: f.path.name for k, f in self.files.items()},
+                                      "times": self.times}
 
     def write(self, state, w, t: float):
-        tt = 1e30 if math.isinf(t) else t  # VTK needs a finite time: static = "∞"
         self.u.x.array[:] = state.x.array[self._V_to_W]
         self.p.x.array[:] = state.x.array[self._Q_to_W]
-        self.files["u"].write_function(self.u, tt)
-        self.files["p"].write_function(self.p, tt)
+        self.files["u"].write(t)
+        self.files["p"].write(t)
         if w is not None:
             self._wu.x.array[:] = w.x.array[self._V_to_W]
             self.h2.interpolate(self._expr)
-            self.files["h"].write_function(self.h2, tt)
+            self.files["h"].write(t)
         self.times.append(t)
-        self.solver.info["fields"] = {"dir": str(self.solver.fields_dir), "times": self.times}
 
     def close(self):
         for f in self.files.values():

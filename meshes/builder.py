@@ -150,7 +150,8 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     (cells, minimum angle, build/load seconds, cache file).
     """
     import gmsh
-    from dolfinx.io import gmshio
+
+    from fem.compat import geometry_dofmap, mesh_from_gmsh
 
     rank = comm.rank
     path = cache_path(options, L, directory) if rank == 0 else None
@@ -189,12 +190,12 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
         gmsh.model.add("layer-from-file")  # physical names are read from the file here
         gmsh.merge(str(path))
         groups = {gmsh.model.getPhysicalName(d, t): t for d, t in gmsh.model.getPhysicalGroups()}
-        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+        mesh, cell_tags, facet_tags = mesh_from_gmsh(gmsh.model, comm, 0, gdim=2)
         gmsh.model.remove()
         if init:
             gmsh.finalize()
     else:
-        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(None, comm, 0, gdim=2)
+        mesh, cell_tags, facet_tags = mesh_from_gmsh(None, comm, 0, gdim=2)
     groups = comm.bcast(groups, root=0)
     missing = [g for g in ("top", "base", "ends") if g not in groups]
     if missing:
@@ -204,7 +205,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     # global statistics
     tdim = mesh.topology.dim
     n_local = mesh.topology.index_map(tdim).size_local
-    tri = mesh.geometry.dofmap.array.reshape(-1, 3)[:n_local]
+    tri = geometry_dofmap(mesh)[:n_local]
     q = mesh_quality(mesh.geometry.x, tri) if n_local else {
         "min_angle_deg": 180.0, "h_smallest": math.inf, "h_largest": 0.0}
     from mpi4py import MPI

@@ -138,9 +138,22 @@ def test_decay_is_static_minus_growth_to_solver_precision(tmp_path):
             diff = getattr(us, f) - getattr(g, f) - getattr(d, f)
             assert np.max(np.abs(diff)) < 1e-9 * scale, f
     # ParaView fields at the snapshots: u (P2), p, the Maxwell-arm stress
-    assert solver.info["fields"]["times"] == [0.0, 0.02]
-    for name in ("u.pvd", "p.pvd", "maxwell_stress.pvd"):
+    # (VTX/ADIOS2 .bp where dolfinx has ADIOS2, else VTK .pvd: fem.compat.field_format)
+    from fem.compat import field_format
+
+    fields = solver.info["fields"]
+    assert fields["times"] == [0.0, 0.02]
+    fmt = field_format()
+    assert fields["format"] == fmt
+    suffix = {"vtx": ".bp", "vtk": ".pvd"}[fmt]
+    assert fields["files"] == {k: n + suffix for k, n in
+                               (("u", "u"), ("p", "p"), ("h", "maxwell_stress"))}
+    for name in fields["files"].values():
         assert (tmp_path / name).exists()
+    if fmt == "vtk":  # the series holds the snapshot times
+        import xml.etree.ElementTree as ET
+        times = [float(d.get("timestep")) for d in ET.parse(tmp_path / "u.pvd").iter("DataSet")]
+        assert times == [0.0, 0.02]
 
 
 def test_nan_names_the_step_and_keeps_the_history(monkeypatch):

@@ -22,7 +22,9 @@ def _build(tmp_path, **kw):
 
 
 def _edges(mesh):
-    tri = mesh.geometry.dofmap.array.reshape(-1, 3)
+    from fem.compat import geometry_dofmap
+
+    tri = geometry_dofmap(mesh)
     x = mesh.geometry.x[:, :2]
     p = x[tri]
     lengths = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2)  # (cells, 3)

@@ -1,0 +1,262 @@
+"""The one home of every difference between the dolfinx releases this project runs on.
+
+Tested: dolfinx 0.5.2 (Debian 12), 0.9.0 (Debian 13); tried: 0.11 (Debian sid). The rest of
+``fem/`` and ``meshes/`` calls these functions and is otherwise written as the current FEniCSx
+documentation writes it. Each function detects the *feature* it needs (an attribute, a module,
+a keyword), never the version number, so a release in between takes the branch its API has.
+
+What differs, oldest → newest (the FEniCSx changelogs, https://github.com/FEniCS/dolfinx):
+
+==================================  ==========================  ===============================
+concept                             0.5                         0.9 / 0.11
+==================================  ==========================  ===============================
+elements                            ``ufl.FiniteElement``,      ``basix.ufl.element(…, shape=)``,
+                                    ``VectorElement``,          ``basix.ufl.mixed_element``
+                                    ``TensorElement``,
+                                    ``MixedElement``
+function space                      ``fem.FunctionSpace(m, e)`` ``fem.functionspace(m, e)``
+gmsh model → mesh                   ``io.gmshio.model_to_mesh`` 0.9: same; 0.10+: ``io.gmsh``,
+                                    → 3-tuple                   → ``MeshData`` named fields
+geometry dofmap                     ``AdjacencyList``           0.9: ndarray; 0.10+: ``dofmaps``
+PETSc vector of a Function          ``f.vector``                ``f.x.petsc_vec``
+``assemble_matrix`` diagonal        ``diagonal=``               0.9: ``diagonal=``; 0.10+ ``diag=``
+vector for a space                  ``la.create_petsc_vector``  0.10+: ``la.petsc.create_vector``
+interpolation points                ``element.interpolation_    a property
+                                    points()`` (method)
+``collapse()`` map                  ``list``                    ``ndarray``
+field files                         ``io.VTKFile`` (``.pvd``)   ``io.VTXWriter`` (ADIOS2, ``.bp``)
+                                                                when built with ADIOS2
+==================================  ==========================  ===============================
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["dolfinx_version", "cell_name", "element", "mixed_element", "function_space",
+           "scalar_space", "vector_space", "tensor_dg_space", "taylor_hood_space", "collapse",
+           "mesh_from_gmsh", "geometry_dofmap", "petsc_vec", "assemble_matrix", "create_vector",
+           "interpolation_points", "has_adios2", "field_format", "field_writer", "FieldWriter"]
+
+
+def dolfinx_version() -> str:
+    import dolfinx
+
+    return dolfinx.__version__
+
+
+# --- elements and spaces ----------------------------------------------------------------------
+@lru_cache(maxsize=None)
+def _basix_ufl():
+    """``basix.ufl`` when this dolfinx builds spaces from basix elements (0.7+), else None."""
+    from dolfinx import fem
+
+    if not hasattr(fem, "functionspace"):
+        return None
+    try:
+        return importlib.import_module("basix.ufl")
+    except ImportError:  # pragma: no cover - dolfinx 0.7+ always ships it
+        return None
+
+
+def cell_name(mesh) -> str:
+    """``"triangle"``, ``"tetrahedron"``, … of the mesh's cells."""
+    topo = mesh.topology
+    if hasattr(topo, "cell_name"):
+        return topo.cell_name()
+    from dolfinx.cpp.mesh import to_string
+
+    return to_string(topo.cell_type)
+
+
+def element(family: str, mesh, degree: int, shape: tuple[int, ...] | None = None):
+    """A scalar (``shape=None``), vector (``(gdim,)``) or tensor (``(gdim, gdim)``) element of
+    ``family`` (``"Lagrange"``, ``"DG"``, …) on the mesh's cell."""
+    bu = _basix_ufl()
+    if bu is not None:
+        return bu.element(family, cell_name(mesh), degree, shape=shape)
+    import ufl
+
+    cell = mesh.ufl_cell()
+    if shape is None or len(shape) == 0:
+        return ufl.FiniteElement(family, cell, degree)
+    if len(shape) == 1:
+        return ufl.VectorElement(family, cell, degree, dim=shape[0])
+    return ufl.TensorElement(family, cell, degree, shape=tuple(shape))
+
+
+def mixed_element(elements):
+    bu = _basix_ufl()
+    if bu is not None:
+        return bu.mixed_element(list(elements))
+    import ufl
+
+    return ufl.MixedElement(list(elements))
+
+
+def function_space(mesh, elem):
+    from dolfinx import fem
+
+    if hasattr(fem, "functionspace"):
+        return fem.functionspace(mesh, elem)
+    return fem.FunctionSpace(mesh, elem)
+
+
+def scalar_space(mesh, family: str = "Lagrange", degree: int = 1):
+    return function_space(mesh, element(family, mesh, degree))
+
+
+def vector_space(mesh, family: str = "Lagrange", degree: int = 1):
+    """Vector-valued, one component per geometric dimension."""
+    return function_space(mesh, element(family, mesh, degree, shape=(mesh.geometry.dim,)))
+
+
+def tensor_dg_space(mesh, degree: int = 1):
+    """Discontinuous ``gdim × gdim`` tensors (stresses, strains: ε of a P2 field is DG1)."""
+    d = mesh.geometry.dim
+    return function_space(mesh, element("DG", mesh, degree, shape=(d, d)))
+
+
+def taylor_hood_space(mesh, degree: int = 2):
+    """Mixed ``P_degree`` vector × ``P_(degree−1)`` scalar (Taylor–Hood; degree ≥ 2)."""
+    if degree < 2:
+        raise ValueError(f"Taylor-Hood degree = {degree}: must be >= 2")
+    d = mesh.geometry.dim
+    vel = element("Lagrange", mesh, degree, shape=(d,))
+    pre = element("Lagrange", mesh, degree - 1)
+    return function_space(mesh, mixed_element([vel, pre]))
+
+
+def collapse(subspace):
+    """``(space, map)``: the collapsed sub-space and, as an int32 array, the parent DOF of each
+    of its DOFs."""
+    space, dofs = subspace.collapse()
+    return space, np.asarray(dofs, dtype=np.int32)
+
+
+def interpolation_points(space) -> np.ndarray:
+    """Reference points for ``fem.Expression`` interpolation into ``space``."""
+    pts = space.element.interpolation_points
+    return pts() if callable(pts) else pts
+
+
+# --- meshes -----------------------------------------------------------------------------------
+def mesh_from_gmsh(model, comm, rank: int = 0, gdim: int = 2):
+    """``(mesh, cell_tags, facet_tags)`` from the gmsh model on ``rank`` (``None`` elsewhere),
+    distributed over ``comm``."""
+    try:
+        gmsh_io = importlib.import_module("dolfinx.io.gmsh")
+        to_mesh = gmsh_io.model_to_mesh
+    except (ImportError, AttributeError):
+        to_mesh = importlib.import_module("dolfinx.io.gmshio").model_to_mesh
+    data = to_mesh(model, comm, rank, gdim=gdim)
+    if hasattr(data, "mesh"):  # 0.10+: MeshData
+        return data.mesh, data.cell_tags, data.facet_tags
+    mesh, cell_tags, facet_tags = data[:3]
+    return mesh, cell_tags, facet_tags
+
+
+def geometry_dofmap(mesh) -> np.ndarray:
+    """``(cells, nodes per cell)`` array: the geometry nodes (rows of ``geometry.x``) of each
+    local cell (owned first, then ghosts)."""
+    g = mesh.geometry
+    if hasattr(g, "dofmaps"):  # 0.10+: one per coordinate element
+        dms = g.dofmaps
+        dm = dms(0) if callable(dms) else dms[0]
+    else:
+        dm = g.dofmap
+    if hasattr(dm, "offsets"):  # 0.5: AdjacencyList
+        return np.asarray(dm.array).reshape(len(dm.offsets) - 1, -1)
+    return np.asarray(dm)
+
+
+# --- linear algebra ---------------------------------------------------------------------------
+def petsc_vec(function):
+    """The PETSc vector sharing the memory of ``function.x``."""
+    x = function.x
+    vec = getattr(x, "petsc_vec", None)
+    return vec if vec is not None else function.vector
+
+
+@lru_cache(maxsize=None)
+def _diagonal_keyword() -> str:
+    import dolfinx.fem.petsc as fpetsc
+
+    params = inspect.signature(fpetsc.assemble_matrix).parameters
+    return "diag" if "diag" in params else "diagonal"
+
+
+def assemble_matrix(A, form, bcs=(), diagonal: float = 1.0):
+    """Assemble ``form`` into the PETSc matrix ``A`` (``A`` not finalised), with ``diagonal`` on
+    the rows and columns of the Dirichlet DOFs of ``bcs``."""
+    import dolfinx.fem.petsc as fpetsc
+
+    return fpetsc.assemble_matrix(A, form, bcs=list(bcs), **{_diagonal_keyword(): diagonal})
+
+
+def create_vector(space):
+    """A ghosted PETSc vector with the DOF layout of ``space`` (the layout ``assemble_vector``
+    of a form on ``space`` uses)."""
+    imap, bs = space.dofmap.index_map, space.dofmap.index_map_bs
+    try:
+        la_petsc = importlib.import_module("dolfinx.la.petsc")
+        return la_petsc.create_vector(imap, bs)
+    except (ImportError, AttributeError):
+        from dolfinx import la
+
+        return la.create_petsc_vector(imap, bs)
+
+
+# --- field output -----------------------------------------------------------------------------
+def has_adios2() -> bool:
+    import dolfinx
+    import dolfinx.io
+
+    return bool(getattr(dolfinx.common, "has_adios2", False)) and hasattr(dolfinx.io, "VTXWriter")
+
+
+def field_format() -> str:
+    """``"vtx"`` (ADIOS2 ``.bp``, ParaView's "ADIOS2VTXReader") where dolfinx has ADIOS2, else
+    ``"vtk"`` (``.pvd`` + ``.vtu``)."""
+    return "vtx" if has_adios2() else "vtk"
+
+
+class FieldWriter:
+    """A time series of ``functions`` (all on one function space) in ``directory/name.bp``
+    (VTX) or ``directory/name.pvd`` (VTK). ``write(t)`` writes their current values;
+    ``t = ±inf`` (a static state) is written as ``±1e30`` (both formats need a finite time)."""
+
+    def __init__(self, comm, directory: Path, name: str, functions, fmt: str | None = None):
+        from dolfinx import io
+
+        self.format = fmt or field_format()
+        self.functions = list(functions)
+        directory = Path(directory)
+        if self.format == "vtx":
+            self.path = directory / f"{name}.bp"
+            self._file = io.VTXWriter(comm, str(self.path), self.functions)
+        elif self.format == "vtk":
+            self.path = directory / f"{name}.pvd"
+            self._file = io.VTKFile(comm, str(self.path), "w")
+        else:
+            raise ValueError(f"field format = {self.format!r}: must be 'vtx' or 'vtk'")
+
+    def write(self, t: float) -> None:
+        tt = math.copysign(1e30, t) if math.isinf(t) else float(t)
+        if self.format == "vtx":
+            self._file.write(tt)
+        else:
+            self._file.write_function(self.functions, tt)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def field_writer(comm, directory: Path, name: str, functions, fmt: str | None = None) -> FieldWriter:
+    return FieldWriter(comm, directory, name, functions, fmt)

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .parameters import SECTION_OF, Case, Parameters
-from .schema import ConfigError, Range, check_value, parse_section, setting
+from .schema import ConfigError, Range, check_value, clip, parse_section, setting, shown
 from .timegrid import TimeSettings
 
 __all__ = ["OutputSettings", "RunConfig", "load_config", "parse_config", "apply_overrides",
@@ -122,7 +122,7 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     """Validate a raw TOML dict; raise :class:`ConfigError` naming the first bad key."""
     unknown = sorted(set(raw) - TOP_KEYS - SECTIONS)
     if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key or section; allowed: "
+        raise ConfigError(f"{clip(unknown[0])}: unknown key or section; allowed: "
                           f"{', '.join(sorted(TOP_KEYS))}, [{'], ['.join(sorted(SECTIONS))}]")
     case = raw.get("case", "growth")
     check_value("case", case, str, {"choices": tuple(c.value for c in Case), "range": None,
@@ -134,17 +134,22 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     for section in ("material", "load", "geometry"):
         table = raw.get(section, {})
         if not isinstance(table, dict):
-            raise ConfigError(f"[{section}]: must be a table of keys, got {table!r}")
+            raise ConfigError(f"[{section}]: must be a table of keys, got {shown(table)}")
         allowed = [k for k, s in SECTION_OF.items() if s == section]
         for key, value in table.items():
             if key not in allowed:
-                raise ConfigError(f"[{section}] {key}: unknown key; allowed keys: {', '.join(allowed)}")
+                raise ConfigError(f"[{section}] {clip(key)}: unknown key; allowed keys: {', '.join(allowed)}")
             values[key] = value
     params = Parameters(**values)
 
     time = parse_section(TimeSettings, "time", raw.get("time"))
     output = parse_section(OutputSettings, "output", raw.get("output"))
     half = 0.5 * params.L
+    seen: set[float] = set()
+    for xp in output.probes:  # 0.0 and -0.0 are one point; equal floats share a history column
+        if xp in seen:
+            raise ConfigError(f"[output] probes contains {xp:g} twice: each probe must be distinct")
+        seen.add(xp)
     for xp in output.probes:
         if not -half < xp < half:
             raise ConfigError(f"[output] probes contains {xp:g}: must be in (-L/2, L/2) = "
@@ -165,12 +170,12 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     sweep = {}
     table = raw.get("sweep", {})
     if not isinstance(table, dict):
-        raise ConfigError(f"[sweep]: must be a table of parameter lists, got {table!r}")
+        raise ConfigError(f"[sweep]: must be a table of parameter lists, got {shown(table)}")
     for key, values_ in table.items():
         if key not in SWEEPABLE:
-            raise ConfigError(f"[sweep] {key}: unknown key; allowed keys: {', '.join(SWEEPABLE)}")
+            raise ConfigError(f"[sweep] {clip(key)}: unknown key; allowed keys: {', '.join(SWEEPABLE)}")
         if not isinstance(values_, list) or not values_:
-            raise ConfigError(f"[sweep] {key} = {values_!r}: must be a non-empty list of numbers")
+            raise ConfigError(f"[sweep] {key} = {shown(values_)}: must be a non-empty list of numbers")
         for v in values_:
             Parameters(**{**dataclasses.asdict(params), key: v})  # validates each value
         sweep[key] = tuple(float(v) for v in values_)
@@ -179,10 +184,39 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
                      sections=sections, sweep=sweep, source=source)
 
 
+#: deepest nesting of tables and arrays a file or a ``--set`` value may have: a config needs 3
+#: (section, key, list); deeper is a mistake, and Python's recursion limit is not a message
+MAX_DEPTH = 16
+
+
+def _check_depth(obj: Any, where: str) -> None:
+    """Refuse nesting deeper than :data:`MAX_DEPTH` (iteratively: no recursion to overflow)."""
+    stack = [(obj, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ConfigError(f"{where}: tables or arrays nested deeper than {MAX_DEPTH} levels")
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1) for v in node.values())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1) for v in node)
+
+
+def _loads(text: str, where: str) -> dict:
+    """``tomllib.loads`` whose nesting is checked; a recursion overflow is a one-line error."""
+    try:
+        raw = tomllib.loads(text)
+    except RecursionError:
+        raise ConfigError(f"{where}: tables or arrays nested too deeply "
+                          f"(more than {MAX_DEPTH} levels are never needed)") from None
+    _check_depth(raw, where)
+    return raw
+
+
 def _parse_value(text: str) -> Any:
     """A ``--set`` value: any TOML value (``1e-3``, ``[0.01, 1]``, ``true``), else a string."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        return _loads(f"v = {text}", f"--set value {shown(text)}")["v"]
     except tomllib.TOMLDecodeError:
         return text
 
@@ -192,24 +226,24 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
     raw = {k: dict(v) if isinstance(v, dict) else v for k, v in raw.items()}
     for item in overrides:
         if "=" not in item:
-            raise ConfigError(f"--set {item!r}: must be section.key=value (e.g. material.G=0.5)")
+            raise ConfigError(f"--set {shown(item)}: must be section.key=value (e.g. material.G=0.5)")
         key, text = item.split("=", 1)
         key = key.strip()
         if "." in key:
             section, name = key.split(".", 1)
             if section not in SECTIONS:
-                raise ConfigError(f"--set {key}: unknown section {section!r}; allowed: "
+                raise ConfigError(f"--set {clip(key)}: unknown section {shown(section)}; allowed: "
                                   f"{', '.join(sorted(SECTIONS))}")
             table = raw.setdefault(section, {})
             if not isinstance(table, dict):
-                raise ConfigError(f"[{section}]: must be a table of keys, got {table!r}")
+                raise ConfigError(f"[{section}]: must be a table of keys, got {shown(table)}")
             table[name] = _parse_value(text.strip())
         elif key in TOP_KEYS:
             raw[key] = _parse_value(text.strip())
         elif key in SECTION_OF:  # a bare parameter name: G=0.5
             raw.setdefault(SECTION_OF[key], {})[key] = _parse_value(text.strip())
         else:
-            raise ConfigError(f"--set {key}: unknown key; use section.key=value or one of "
+            raise ConfigError(f"--set {clip(key)}: unknown key; use section.key=value or one of "
                               f"{', '.join(sorted(TOP_KEYS | set(SECTION_OF)))}")
     return raw
 
@@ -218,7 +252,7 @@ def read_toml(path: str | Path, what: str = "config") -> dict:
     """A TOML file as a dict; a missing, unreadable or malformed file is a one-line ConfigError."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        return _loads(path.read_text(), str(path))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such {what} file") from None
     except tomllib.TOMLDecodeError as exc:

@@ -18,7 +18,7 @@ import numpy as np
 
 from .schema import ConfigError
 
-__all__ = ["Profile", "surface_grid", "observe", "probe_column", "theta_s", "x_gamma",
+__all__ = ["Profile", "surface_grid", "observe", "probe_column", "probe_of_column", "theta_s", "x_gamma",
            "rescaled_height", "late_time_rate", "OBSERVABLES"]
 
 #: History columns before the probe slopes (``t`` first).
@@ -71,8 +71,27 @@ def surface_grid(L: float, m: float, probes=(), points_per_decade: int = 40,
 
 
 def probe_column(x: float) -> str:
-    """History column of the slope at probe ``x``: ``slope_at_0.01``, ``slope_at_1``."""
-    return f"slope_at_{format(x, 'g')}"
+    """History column of the slope at probe ``x``: ``slope_at_0.01``, ``slope_at_1``.
+
+    ``<x>`` is ``format(x, "g")`` when that reads back as exactly ``x`` (the names of every
+    round value stay as they were), else ``repr(x)``, Python's shortest string that reads back
+    as ``x``: ``1.000001`` gives ``slope_at_1.000001``, not ``slope_at_1``. Either way
+    ``float(name[9:]) == x``, so distinct probes have distinct columns.
+    """
+    x = float(x)
+    short = format(x, "g")
+    return f"slope_at_{short if float(short) == x else repr(x)}"
+
+
+def probe_of_column(name: str) -> float | None:
+    """The probe ``x`` of a history column written by :func:`probe_column` (``None``: not one)."""
+    if not name.startswith("slope_at_"):
+        return None
+    try:
+        x = float(name[len("slope_at_"):])
+    except ValueError:
+        return None
+    return x if math.isfinite(x) and probe_column(x) == name else None
 
 
 # --- refinement of extrema ------------------------------------------------------------------

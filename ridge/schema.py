@@ -16,11 +16,46 @@ import typing
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ConfigError", "Range", "POSITIVE", "setting", "check_value", "parse_section", "describe"]
+__all__ = ["ConfigError", "Range", "POSITIVE", "setting", "check_value", "parse_section", "describe",
+           "shown", "clip"]
+
+#: longest value echoed in a message (characters of its ``repr``)
+SHOWN_CHARS = 60
+#: longest message: a user reads one line
+MESSAGE_CHARS = 300
+
+
+def shown(value: Any, limit: int = SHOWN_CHARS) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters with an ellipsis (and its length)."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"<{type(value).__name__} nested too deeply>"
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit - 1]}… ({len(text)} characters)"
+
+
+def clip(text: str, limit: int = SHOWN_CHARS) -> str:
+    """A name (a key, a section) for a message, cut to ``limit`` characters with an ellipsis."""
+    text = str(text)
+    return text if len(text) <= limit else f"{text[:limit - 1]}… ({len(text)} characters)"
 
 
 class ConfigError(ValueError):
-    """Invalid configuration; the message is a single line fit for the user."""
+    """Invalid configuration; the message is a single line fit for the user.
+
+    This is the one place that guarantees it: whatever a caller formats in, newlines become spaces
+    and a message longer than :data:`MESSAGE_CHARS` keeps its start (the key, the file) and its end
+    (the allowed range) around an ellipsis. Callers echo values through :func:`shown`.
+    """
+
+    def __init__(self, message: str = ""):
+        message = " ".join(str(message).split("\n"))
+        if len(message) > MESSAGE_CHARS:
+            head, tail = 2 * MESSAGE_CHARS // 3, MESSAGE_CHARS // 3 - 5
+            message = f"{message[:head]} … {message[-tail:]}"
+        super().__init__(message)
 
 
 @dataclass(frozen=True)
@@ -66,23 +101,23 @@ def setting(default: Any, doc: str, *, range: Range | None = None, choices: tupl
 def check_value(where: str, value: Any, kind: type, meta: dict) -> Any:
     if kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where} = {value!r}: must be true or false")
+            raise ConfigError(f"{where} = {shown(value)}: must be true or false")
         return value
     if kind is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where} = {value!r}: must be a string, one of {meta['choices']}")
+            raise ConfigError(f"{where} = {shown(value)}: must be a string, one of {meta['choices']}")
         if meta["choices"] and value not in meta["choices"]:
-            raise ConfigError(f"{where} = {value!r}: must be one of {', '.join(meta['choices'])}")
+            raise ConfigError(f"{where} = {shown(value)}: must be one of {', '.join(meta['choices'])}")
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} = {value!r}: must be an integer in {meta['range'] or Range()}")
+            raise ConfigError(f"{where} = {shown(value)}: must be an integer in {meta['range'] or Range()}")
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} = {value!r}: must be a number in {meta['range'] or Range()}")
+            raise ConfigError(f"{where} = {shown(value)}: must be a number in {meta['range'] or Range()}")
         value = float(value)
         if meta["finite"] and not math.isfinite(value):
-            raise ConfigError(f"{where} = {value!r}: must be finite, in {meta['range'] or Range()}")
+            raise ConfigError(f"{where} = {shown(value)}: must be finite, in {meta['range'] or Range()}")
         if math.isnan(value):
             raise ConfigError(f"{where} = nan: must be a number in {meta['range'] or Range()}")
     rng = meta["range"]
@@ -108,12 +143,12 @@ def parse_section(cls, section: str, raw: dict | None):
     raw = {} if raw is None else raw
     prefix = f"[{section}] " if section else ""
     if not isinstance(raw, dict):
-        raise ConfigError(f"[{section}]: must be a table of keys, got {raw!r}")
+        raise ConfigError(f"[{section}]: must be a table of keys, got {shown(raw)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(raw) - set(fields))
     if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; allowed keys: {', '.join(fields)}")
+        raise ConfigError(f"{prefix}{clip(unknown[0])}: unknown key; allowed keys: {', '.join(fields)}")
     values = {}
     for name, value in raw.items():
         meta = fields[name].metadata
@@ -122,7 +157,7 @@ def parse_section(cls, section: str, raw: dict | None):
         elem = _element_type(tp)
         if elem is not None:
             if not isinstance(value, (list, tuple)):
-                raise ConfigError(f"{where} = {value!r}: must be a list of numbers in "
+                raise ConfigError(f"{where} = {shown(value)}: must be a list of numbers in "
                                   f"{meta.get('range') or Range()}")
             values[name] = tuple(check_value(f"{where}[{i}]", v, elem, meta)
                                  for i, v in enumerate(value))

@@ -2,9 +2,11 @@
 
     ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet] [--resume]
     ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
+                  [--allow-failed] [--no-plots]
     ridge converge STUDY.toml [...] [--out DIR]
 
-Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
+Exit codes: 0 done; 1 a solver failed (what it computed is kept, the message names the step) or
+(compare) a quantity failed: a tolerance exceeded, a quantity missing, no point to compare;
 2 bad input (one line naming the key, the value and the allowed range; nothing written).
 """
 
@@ -67,27 +69,22 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare_runs, load_run, load_tolerances, write_report
+    """Exit 0: every gated quantity within tolerance, or (no tolerance given) a report, said so;
+    1: a quantity failed — tolerance exceeded, missing, or no evidence; 2: bad input."""
+    from .compare import compare_runs, load_run, load_tolerances, verdict, write_report
 
     if len(args.dirs) < 2:
         raise ConfigError("compare: give at least two run folders (the first is the reference)")
-    for name, v in (("--rtol", args.rtol), ("--atol", args.atol)):
-        if v is not None and not (v >= 0 and math.isfinite(v)):
-            raise ConfigError(f"{name} = {v}: must be a number in [0, inf)")
-    runs = [load_run(d) for d in args.dirs]
     default, per = load_tolerances(args.tolerances, args.rtol, args.atol)
-    diffs = compare_runs(runs, default, per)
+    runs = [load_run(d) for d in args.dirs]
+    diffs = compare_runs(runs, default, per, allow_failed=args.allow_failed)
     out = Path(args.out)
-    written = write_report(runs, diffs, out)
+    written = write_report(runs, diffs, out, plots=not args.no_plots)
     if not args.quiet:
         _say((out / "compare.md").read_text())
         _say(f"ridge: wrote {', '.join(str(p) for p in written)}")
-    failed = [d for d in diffs if not d.ok]
-    if failed:
-        _say("ridge: compare: tolerance exceeded for " + ", ".join(
-            f"{d.observable} ({d.run})" for d in failed), err=True)
-        return 1
-    return 0
+    _say(f"ridge: compare: {verdict(diffs)}", err=True)
+    return 0 if all(d.ok for d in diffs) else 1
 
 
 def cmd_converge(args) -> int:
@@ -122,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--rtol", type=float, help="relative tolerance for every observable")
     c.add_argument("--atol", type=float, help="absolute tolerance for every observable")
     c.add_argument("--tolerances", help="TOML with [tolerances.<observable>] rtol/atol")
+    c.add_argument("--no-plots", action="store_true", help="skip the overlay PNGs")
+    c.add_argument("--allow-failed", action="store_true",
+                   help="compare a run whose status is not ok (a failed run) over its rows")
     c.add_argument("--out", default="compare", help="folder for compare.md, compare.csv, PNGs")
     c.add_argument("--quiet", action="store_true")
     c.set_defaults(func=cmd_compare)

@@ -3,18 +3,40 @@
 The first folder is the reference. Histories are aligned on the reference's times: where the other
 run has the same time it is taken as is, otherwise it is interpolated (monotone cubic in ``log t``
 for ``t > 0``; the ``0⁺`` row and the static ``t = inf`` row match only themselves). Profiles are
-compared at the snapshot times both runs have, interpolated linearly in ``x`` onto the
-reference's samples; their relative differences are relative to the largest ``|value|`` of the
-reference profile at that time (a profile crosses zero; its scale does not).
+compared at the reference's snapshot times, interpolated linearly in ``x`` onto the reference's
+samples; their relative differences are relative to the largest ``|value|`` of the reference
+profile at that time (a profile crosses zero; its scale does not).
 
 A difference ``|a − b|`` at a point passes when ``|a − b| ≤ atol + rtol |b|`` (``b`` the
-reference), numpy's ``isclose`` rule; ``--rtol``/``--atol`` set it for every observable and a
-TOML file ``[tolerances.<observable>] rtol = …, atol = …`` per observable.
+reference), numpy's ``isclose`` rule; ``--rtol``/``--atol`` set it for every quantity and a
+TOML file ``[tolerances.<quantity>] rtol = …, atol = …`` per quantity (a quantity is a history
+column — ``uy_max``, ``slope_at_0.01`` — or a profile field, ``profile.uy``, ``profile.ux``,
+``profile.slope``). A tolerance is a finite number ``≥ 0`` wherever it is given.
+
+What is compared, and when the gate says "ok" (it never does without evidence):
+
+- **The reference's set is what is asked**: every history column of the reference, and, if it
+  has profiles, the three profile fields at every one of its snapshot times. A quantity the
+  reference has and another run lacks — a column, a probe, a snapshot, the whole profiles file —
+  fails. A quantity only another run has is listed in the report as not compared.
+- **Evidence**: a quantity needs at least one point where both runs are finite. None (no shared
+  time — growth against static —, a history without rows, an all-NaN column) fails, with or
+  without a tolerance. A point finite in one run and not in the other fails a gated quantity.
+- **Tolerances**: a quantity with a tolerance is gated: "ok" or FAIL. Without one it is
+  reported, "not gated". With no tolerance at all the comparison is a report, never an "ok".
+  A tolerance naming a quantity the reference does not have is an error.
+- **Status**: a run whose ``summary.json`` ``status`` is not ``"ok"`` (``failed``: a truncated
+  history) is refused unless ``allow_failed``; then its rows are compared and the report says so.
+- **Bad input** (a ragged or non-numeric CSV, ``t`` unsorted, duplicated or NaN, a profile's
+  ``x`` not increasing, a missing column, a malformed ``summary.json``) is a
+  :class:`~ridge.schema.ConfigError` naming the file, the row and the problem (exit 2); exit 1
+  stays "a quantity failed".
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -22,12 +44,20 @@ from pathlib import Path
 
 import numpy as np
 
-from .observables import OBSERVABLES
+from .observables import OBSERVABLES, probe_of_column
 from .output import atomic_write_text, save_figure
-from .schema import ConfigError
+from .schema import ConfigError, clip, shown
 
 __all__ = ["Run", "load_run", "compare_runs", "Difference", "Tolerance", "load_tolerances",
-           "markdown_table", "plot_overlays", "write_report"]
+           "markdown_table", "plot_overlays", "write_report", "HISTORY_COLUMNS", "PROFILE_COLUMNS",
+           "PROFILE_FIELDS", "is_quantity", "not_compared", "verdict"]
+
+#: columns every history.csv has (then one ``slope_at_<x>`` per probe)
+HISTORY_COLUMNS = ("t", *OBSERVABLES)
+#: columns of profiles.csv
+PROFILE_COLUMNS = ("t", "x", "ux", "uy", "slope")
+#: the profile fields compared, as quantities ``profile.<field>``
+PROFILE_FIELDS = ("uy", "ux", "slope")
 
 
 @dataclass
@@ -45,30 +75,139 @@ class Run:
     def observables(self) -> list[str]:
         return [c for c in self.history if c != "t"]
 
+    @property
+    def status(self) -> str | None:
+        return self.summary.get("status")
 
-def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    with open(path) as fh:
-        reader = csv.reader(fh)
-        header = next(reader)
-        rows = [[float(v) for v in row] for row in reader]
+    @property
+    def rows(self) -> int:
+        return len(self.history["t"]) if "t" in self.history else 0
+
+    def quantities(self) -> list[str]:
+        """What this run offers to compare: its history columns, then its profile fields."""
+        return self.observables + ([f"profile.{f}" for f in PROFILE_FIELDS] if self.profiles else [])
+
+
+def _read_csv(path: Path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """A numeric CSV with a header as columns; an empty file has none. Bad input: ConfigError
+    naming the file, the row (the header is row 1) and the problem."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
+    reader = csv.reader(io.StringIO(text))
+    try:
+        header = next(reader, None)
+        if header is None:
+            return {}
+        dup = next((h for i, h in enumerate(header) if h in header[:i]), None)
+        if dup is not None:
+            raise ConfigError(f"{path}: row 1: column {shown(dup)} appears twice")
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise ConfigError(f"{path}: row 1: missing column {missing[0]!r} (needs "
+                              f"{', '.join(required)})")
+        rows = []
+        for row in reader:
+            n = reader.line_num
+            if len(row) != len(header):
+                raise ConfigError(f"{path}: row {n}: {len(row)} cells, the header has {len(header)}")
+            try:
+                rows.append([float(v) for v in row])
+            except ValueError:
+                j = next(j for j, v in enumerate(row) if not _is_float(v))
+                raise ConfigError(f"{path}: row {n}, column {clip(header[j])}: {shown(row[j])} "
+                                  "is not a number") from None
+    except csv.Error as exc:
+        raise ConfigError(f"{path}: row {reader.line_num}: not CSV: {exc}") from None
     data = np.array(rows, dtype=float).reshape(-1, len(header))
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
+def _is_float(v: str) -> bool:
+    try:
+        float(v)
+        return True
+    except ValueError:
+        return False
+
+
+def _check_times(path: Path, t: np.ndarray) -> None:
+    """History times: ``0 ≤ t``, strictly increasing, ``inf`` only last (a static run's row)."""
+    for i, tt in enumerate(t):
+        if math.isnan(tt) or tt < 0:
+            raise ConfigError(f"{path}: row {i + 2}: t = {tt!r}: must be a number in [0, inf]")
+        if i and not tt > t[i - 1]:
+            what = "repeats" if tt == t[i - 1] else "is before"
+            raise ConfigError(f"{path}: row {i + 2}: t = {tt!r} {what} the previous row's "
+                              f"{t[i - 1]!r}: times must increase")
+
+
+def _split_profiles(path: Path, p: dict[str, np.ndarray]) -> dict[float, dict[str, np.ndarray]]:
+    """profiles.csv as snapshots: rows grouped by ``t`` in increasing order, ``x`` increasing."""
+    if not p:
+        return {}
+    t, x = p["t"], p["x"]
+    for i in range(len(t)):
+        if math.isnan(t[i]) or t[i] < 0:
+            raise ConfigError(f"{path}: row {i + 2}: t = {t[i]!r}: must be a number in [0, inf]")
+        if not math.isfinite(x[i]):
+            raise ConfigError(f"{path}: row {i + 2}: x = {x[i]!r}: must be finite")
+        if i and t[i] < t[i - 1]:
+            raise ConfigError(f"{path}: row {i + 2}: t = {t[i]!r} is before the previous row's "
+                              f"{t[i - 1]!r}: snapshots must be in time order, each in one block")
+        if i and t[i] == t[i - 1] and not x[i] > x[i - 1]:
+            raise ConfigError(f"{path}: row {i + 2}: x = {x[i]!r} does not follow {x[i - 1]!r}: "
+                              "x must increase within a snapshot")
+    out = {}
+    for tt in np.unique(t):
+        sel = t == tt
+        out[float(tt)] = {k: v[sel] for k, v in p.items() if k != "t"}
+    return out
+
+
+def _read_summary(path: Path) -> dict:
+    try:
+        summary = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}: row {exc.lineno}: malformed JSON: {exc.msg}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
+    if not isinstance(summary, dict):
+        raise ConfigError(f"{path}: must be a JSON object, got {type(summary).__name__}")
+    for key in ("status", "solver", "case"):
+        if key in summary and not isinstance(summary[key], str):
+            raise ConfigError(f"{path}: {key} = {shown(summary[key])}: must be a string")
+    params = summary.get("parameters", {})
+    if not isinstance(params, dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in params.values()):
+        raise ConfigError(f"{path}: parameters = {shown(params)}: must be an object of numbers")
+    return summary
+
+
 def load_run(path: str | Path) -> Run:
+    """A run folder: ``summary.json``, ``history.csv`` and (if present) ``profiles.csv``, checked
+    (see the module docstring; bad input is a one-line :class:`ConfigError`)."""
     path = Path(path)
     for name in ("summary.json", "history.csv"):
         if not (path / name).is_file():
             raise ConfigError(f"{path}: not a ridge run folder (no {name})")
-    summary = json.loads((path / "summary.json").read_text())
-    history = _read_csv(path / "history.csv")
+    summary = _read_summary(path / "summary.json")
+    history = _read_csv(path / "history.csv", HISTORY_COLUMNS)
+    if history:
+        _check_times(path / "history.csv", history["t"])
     profiles: dict[float, dict[str, np.ndarray]] = {}
     if (path / "profiles.csv").is_file():
-        p = _read_csv(path / "profiles.csv")
-        for t in np.unique(p["t"]):
-            sel = p["t"] == t
-            profiles[float(t)] = {k: v[sel] for k, v in p.items() if k != "t"}
+        profiles = _split_profiles(path / "profiles.csv",
+                                   _read_csv(path / "profiles.csv", PROFILE_COLUMNS))
     return Run(path, summary, history, profiles)
+
+
+def _tolerance_value(where: str, v) -> float:
+    """The one rule for a tolerance, on the command line, in a file or in code."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+        raise ConfigError(f"{where} = {shown(v)}: must be a finite number in [0, inf)")
+    return float(v)
 
 
 @dataclass(frozen=True)
@@ -76,33 +215,65 @@ class Tolerance:
     rtol: float = 0.0
     atol: float = 0.0
 
+    def __post_init__(self):
+        _tolerance_value("rtol", self.rtol)
+        _tolerance_value("atol", self.atol)
+
     def passes(self, diff: np.ndarray, scale: np.ndarray) -> np.ndarray:
         return diff <= self.atol + self.rtol * scale
 
 
+def is_quantity(name: str) -> bool:
+    """A name a tolerance may carry: a history observable, ``slope_at_<x>`` as
+    :func:`~ridge.observables.probe_column` writes it, or ``profile.<field>``."""
+    return (name in OBSERVABLES or probe_of_column(name) is not None
+            or name in {f"profile.{f}" for f in PROFILE_FIELDS})
+
+
 def load_tolerances(path: str | Path | None, rtol: float | None, atol: float | None,
                     ) -> tuple[Tolerance | None, dict[str, Tolerance]]:
-    """The default tolerance (``None``: report only) and per-observable ones from a TOML file."""
+    """The default tolerance (``None``: none given) and per-quantity ones from a TOML file.
+
+    The file holds ``[tolerances.<quantity>]`` tables of ``rtol``/``atol`` and nothing else: an
+    unknown section, quantity or key, a table setting neither, or a value that is not a finite
+    number ``≥ 0`` is a :class:`ConfigError` — as is such a value of ``rtol``/``atol``.
+    """
     default = None
     if rtol is not None or atol is not None:
-        default = Tolerance(rtol or 0.0, atol or 0.0)
+        default = Tolerance(_tolerance_value("--rtol", 0.0 if rtol is None else rtol),
+                            _tolerance_value("--atol", 0.0 if atol is None else atol))
     per: dict[str, Tolerance] = {}
-    if path is not None:
-        from .config import read_toml
-        raw = read_toml(path, "tolerances")
-        for name, tab in raw.get("tolerances", {}).items():
-            if not isinstance(tab, dict) or set(tab) - {"rtol", "atol"}:
-                raise ConfigError(f"[tolerances.{name}]: allowed keys are rtol, atol")
-            for k, v in tab.items():
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-                    raise ConfigError(f"[tolerances.{name}] {k} = {v!r}: must be a number in [0, inf)")
-            per[name] = Tolerance(float(tab.get("rtol", 0.0)), float(tab.get("atol", 0.0)))
+    if path is None:
+        return default, per
+    from .config import read_toml
+    raw = read_toml(path, "tolerances")
+    allowed = ("uy_max, uy_min, x_min, ux_max, x_max, slope_at_<x>, "
+               + ", ".join(f"profile.{f}" for f in PROFILE_FIELDS))
+    unknown = [k for k in raw if k != "tolerances"]
+    if unknown:
+        raise ConfigError(f"{path}: {clip(unknown[0])}: unknown section or key; the file holds "
+                          "only [tolerances.<quantity>] tables")
+    tables = raw.get("tolerances")
+    if not isinstance(tables, dict) or not tables:
+        raise ConfigError(f"{path}: no [tolerances.<quantity>] table: the file sets no tolerance")
+    for name, tab in tables.items():
+        where = f"{path}: [tolerances.{clip(name)}]"
+        if not is_quantity(name):
+            raise ConfigError(f"{where}: unknown quantity; allowed: {allowed}")
+        if not isinstance(tab, dict):
+            raise ConfigError(f"{where} = {shown(tab)}: must be a table of rtol, atol")
+        if set(tab) - {"rtol", "atol"} or not tab:
+            bad = sorted(set(tab) - {"rtol", "atol"})
+            raise ConfigError(f"{where}{' ' + clip(bad[0]) if bad else ''}: "
+                              f"{'unknown key; ' if bad else 'sets nothing; '}allowed keys are rtol, atol")
+        per[name] = Tolerance(*(_tolerance_value(f"{where} {k}", tab.get(k, 0.0))
+                                for k in ("rtol", "atol")))
     return default, per
 
 
 @dataclass
 class Difference:
-    """The largest difference of one observable between a run and the reference."""
+    """The largest difference of one quantity between a run and the reference."""
 
     observable: str
     run: str
@@ -110,14 +281,27 @@ class Difference:
     at_abs: float       #: time (or "x@t" for profiles) of the largest absolute difference
     max_rel: float      #: largest |a − b|/|b| over points with b ≠ 0
     at_rel: float
-    points: int
+    points: int         #: points where both runs are finite
     tolerance: Tolerance | None = None
     failed_points: int = 0
     where: str = "history"
+    problem: str | None = None   #: why there is no (complete) evidence: fails, gated or not
 
     @property
     def ok(self) -> bool:
-        return self.failed_points == 0
+        return self.failed_points == 0 and self.problem is None
+
+    @property
+    def gated(self) -> bool:
+        return self.tolerance is not None
+
+    @property
+    def verdict(self) -> str:
+        if self.problem is not None:
+            return f"FAIL: {self.problem}"
+        if self.tolerance is None:
+            return "not gated"
+        return "ok" if self.ok else f"FAIL: tolerance exceeded at {self.failed_points} points"
 
 
 def _align(ref_t: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -140,13 +324,14 @@ def _align(ref_t: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return out
 
 
-def _difference(name, label, where, ref, other, coords, tol, scale=None) -> Difference:
+def _difference(name, label, where, ref, other, coords, tol, scale=None, problem=None) -> Difference:
     """``scale`` is what relative differences are relative to: ``|ref|`` pointwise by default."""
     scale = np.abs(ref) if scale is None else scale
     ok = np.isfinite(ref) & np.isfinite(other)
     diff = np.abs(other - ref)
     if not ok.any():
-        return Difference(name, label, math.nan, math.nan, math.nan, math.nan, 0, tol, 0, where)
+        return Difference(name, label, math.nan, math.nan, math.nan, math.nan, 0, tol, 0, where,
+                          problem or "no point where both are finite")
     d = np.where(ok, diff, -1.0)
     ia = int(np.argmax(d))
     nz = ok & (scale != 0)
@@ -156,38 +341,103 @@ def _difference(name, label, where, ref, other, coords, tol, scale=None) -> Diff
     # NaN on one side only (e.g. a dimple one solver sees and the other not) is a failure
     failed += 0 if tol is None else int(np.sum(np.isfinite(ref) != np.isfinite(other)))
     return Difference(name, label, float(diff[ia]), coords[ia], float(rel[ir]) if nz.any() else math.nan,
-                      coords[ir], int(ok.sum()), tol, failed, where)
+                      coords[ir], int(ok.sum()), tol, failed, where, problem)
+
+
+def _absent(name, label, where, tol, problem) -> Difference:
+    return Difference(name, label, math.nan, math.nan, math.nan, math.nan, 0, tol, 0, where, problem)
+
+
+def _same_time(t: float, s: float) -> bool:
+    return t == s or math.isclose(t, s, rel_tol=1e-12)
 
 
 def compare_runs(runs: list[Run], default: Tolerance | None = None,
-                 per: dict[str, Tolerance] | None = None) -> list[Difference]:
-    """Differences of every observable (history) and field (profiles) of runs[1:] from runs[0]."""
+                 per: dict[str, Tolerance] | None = None, *,
+                 allow_failed: bool = False) -> list[Difference]:
+    """Differences of every quantity of the reference ``runs[0]`` in each of ``runs[1:]``.
+
+    One :class:`Difference` per (quantity, run); a quantity missing from a run, or without a
+    point where both are finite, comes back with a ``problem`` (not ok). Raises
+    :class:`ConfigError` for fewer than two runs, a run whose status is not ``ok`` (unless
+    ``allow_failed``) and a tolerance naming a quantity the reference does not have.
+    """
     per = per or {}
+    if len(runs) < 2:
+        raise ConfigError("compare: give at least two run folders (the first is the reference)")
+    for run in runs:
+        if run.status != "ok" and not allow_failed:
+            extra = f" ({clip(run.summary['error'])})" if isinstance(run.summary.get("error"), str) else ""
+            status = "missing" if run.status is None else shown(run.status)
+            raise ConfigError(f"{run.path / 'summary.json'}: status is {status}, not 'ok'{extra}: "
+                              "refusing to compare it; pass --allow-failed to compare the rows it has")
     ref = runs[0]
+    asked = ref.quantities()
+    for name in per:
+        if name not in asked:
+            raise ConfigError(f"tolerance for {clip(name)}: the reference {ref.path} has no such "
+                              f"quantity (it has {', '.join(asked) or 'none'})")
     out: list[Difference] = []
-    names = [n for n in ref.observables if all(n in r.history for r in runs[1:])]
+    ref_t = ref.history.get("t", np.empty(0))
     for run in runs[1:]:
-        for name in names:
-            other = _align(ref.history["t"], run.history["t"], run.history[name])
-            out.append(_difference(name, run.label, "history", ref.history[name], other,
-                                   ref.history["t"], per.get(name, default)))
-        common = [t for t in ref.profiles if any(math.isclose(t, s, rel_tol=1e-12) or t == s
-                                                 for s in run.profiles)]
-        for field_name in ("uy", "ux", "slope"):
+        t = run.history.get("t", np.empty(0))
+        no_rows = no_time = None
+        if ref.rows == 0:
+            no_rows = f"the reference history {ref.path / 'history.csv'} has no rows"
+        elif run.rows == 0:
+            no_rows = f"{run.path / 'history.csv'} has no rows"
+        elif not np.isfinite(_align(ref_t, t, np.zeros(len(t)))).any():
+            no_time = "no shared time (the reference's times are outside the run's)"
+        for name in ref.observables:
+            tol = per.get(name, default)
+            if no_rows is not None:
+                out.append(_absent(name, run.label, "history", tol, no_rows))
+            elif name not in run.history:
+                out.append(_absent(name, run.label, "history", tol,
+                                   f"missing in {run.path / 'history.csv'}"))
+            elif no_time is not None:
+                out.append(_absent(name, run.label, "history", tol, no_time))
+            else:
+                other = _align(ref_t, t, run.history[name])
+                out.append(_difference(name, run.label, "history", ref.history[name], other,
+                                       ref_t, tol))
+        if not ref.profiles:
+            continue
+        common = {t: next((s for s in run.profiles if _same_time(t, s)), None) for t in ref.profiles}
+        lost = [t for t, s in common.items() if s is None]
+        problem = None
+        if lost:
+            where = run.path / "profiles.csv"
+            problem = (f"snapshot{'s' if len(lost) > 1 else ''} "
+                       f"{', '.join(f't={t:g}' for t in lost)} missing in {where}"
+                       + ("" if where.is_file() else " (no such file)"))
+        for field_name in PROFILE_FIELDS:
+            key = f"profile.{field_name}"
             refs, others, coords, scales = [], [], [], []
-            for t in common:
-                s = next(s for s in run.profiles if s == t or math.isclose(t, s, rel_tol=1e-12))
+            for t, s in common.items():
+                if s is None:
+                    continue
                 rp, op = ref.profiles[t], run.profiles[s]
                 refs.append(rp[field_name])
                 scales.append(np.full(len(rp["x"]), np.max(np.abs(rp[field_name]))))
                 others.append(np.interp(rp["x"], op["x"], op[field_name], left=np.nan, right=np.nan))
                 coords.extend(f"x={x:.3g}@t={t:g}" for x in rp["x"])
             if refs:
-                key = f"profile.{field_name}"
                 out.append(_difference(key, run.label, "profile", np.concatenate(refs),
                                        np.concatenate(others), coords, per.get(key, default),
-                                       np.concatenate(scales)))
+                                       np.concatenate(scales), problem))
+            else:
+                out.append(_absent(key, run.label, "profile", per.get(key, default), problem))
+    if not asked:
+        out.append(_absent("(anything)", runs[1].label, "history", default,
+                           f"the reference {ref.path} has no quantity to compare"))
     return out
+
+
+def not_compared(runs: list[Run]) -> list[str]:
+    """Quantities a run has that the reference has not (listed in the report, never gated)."""
+    asked = set(runs[0].quantities())
+    return [f"{q} ({run.label})" for run in runs[1:] for q in run.quantities() if q not in asked]
 
 
 def _fmt(v) -> str:
@@ -198,28 +448,59 @@ def _fmt(v) -> str:
     return f"{v:.3g}"
 
 
+def verdict(diffs: list[Difference]) -> str:
+    """One line: FAIL (and what), ok (and how much was gated), or a report without a verdict."""
+    failed = [d for d in diffs if not d.ok]
+    gated = [d for d in diffs if d.gated]
+    if failed:
+        return "FAIL: " + "; ".join(f"{d.observable} ({d.run}): {d.verdict[len('FAIL: '):]}"
+                                    for d in failed)
+    if not gated:
+        return ("report only: no tolerance given (--rtol, --atol or --tolerances), so no "
+                "verdict")
+    return (f"ok: {len(gated)} gated quantities within tolerance"
+            + (f", {len(diffs) - len(gated)} not gated" if len(gated) < len(diffs) else ""))
+
+
+def _num(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
 def markdown_table(runs: list[Run], diffs: list[Difference]) -> str:
     ref = runs[0]
     lines = [f"Reference: **{ref.label}** — `{ref.path}`", ""]
     p = ref.summary.get("parameters", {})
-    lines.append("Parameters: " + ", ".join(f"{k} = {v:g}" for k, v in p.items())
+    lines.append("Parameters: " + ", ".join(f"{k} = {_num(v)}" for k, v in p.items())
                  + f"; case {ref.summary.get('case')}")
     for run in runs[1:]:
         q = run.summary.get("parameters", {})
         changed = {k: v for k, v in q.items() if p.get(k) != v}
         if changed or run.summary.get("case") != ref.summary.get("case"):
             lines.append(f"*Note: {run.label} differs: "
-                         + ", ".join(f"{k} = {v:g}" for k, v in changed.items())
+                         + ", ".join(f"{k} = {_num(v)}" for k, v in changed.items())
                          + f" (case {run.summary.get('case')})*")
+    for run in runs:
+        if run.status != "ok":
+            lines.append(f"*Note: {run.label} has status {shown(run.status)}, not 'ok' "
+                         f"(compared over its {run.rows} rows, as asked by --allow-failed)*")
+    extra = not_compared(runs)
+    if extra:
+        lines.append("*Not in the reference, so not compared: " + ", ".join(extra) + "*")
     lines += ["", "| observable | run | max abs diff | at | max rel diff | at | points | tolerance | verdict |",
               "|---|---|---|---|---|---|---|---|---|"]
     for d in diffs:
         tol = "—" if d.tolerance is None else f"rtol {d.tolerance.rtol:g}, atol {d.tolerance.atol:g}"
-        verdict = "—" if d.tolerance is None else ("ok" if d.ok else f"**FAIL** ({d.failed_points})")
+        if d.problem is not None:
+            v = f"**FAIL**: {d.problem}"
+        elif d.tolerance is None:
+            v = "not gated"
+        else:
+            v = "ok" if d.ok else f"**FAIL** ({d.failed_points})"
         at_a = d.at_abs if isinstance(d.at_abs, str) else f"t={_fmt(d.at_abs)}"
         at_r = d.at_rel if isinstance(d.at_rel, str) else f"t={_fmt(d.at_rel)}"
         lines.append(f"| {d.observable} | {d.run} | {_fmt(d.max_abs)} | {at_a} | {_fmt(d.max_rel)} | "
-                     f"{at_r} | {d.points} | {tol} | {verdict} |")
+                     f"{at_r} | {d.points} | {tol} | {v} |")
+    lines += ["", f"Verdict: {verdict(diffs)}"]
     return "\n".join(lines) + "\n"
 
 
@@ -232,15 +513,15 @@ def plot_overlays(runs: list[Run], out: Path) -> list[Path]:
     written = []
     names = [n for n in OBSERVABLES if n in runs[0].history] + \
             [n for n in runs[0].observables if n.startswith("slope_at_")]
-    static = all(not np.isfinite(r.history["t"]).any() or len(r.history["t"]) == 1 for r in runs)
-    if not static:
+    static = all(not np.isfinite(r.history.get("t", [])).any() or r.rows <= 1 for r in runs)
+    if names and not static:
         cols = 3
         rows = math.ceil(len(names) / cols)
         fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
         for ax, name in zip(axes.flat, names):
             for k, run in enumerate(runs):
-                t, y = run.history["t"], run.history.get(name)
-                if y is None:
+                t, y = run.history.get("t"), run.history.get(name)
+                if y is None or t is None:
                     continue
                 sel = t > 0
                 ax.plot(t[sel], y[sel], ("-", "--", ":", "-.")[k % 4], label=run.label)
@@ -287,12 +568,19 @@ def plot_overlays(runs: list[Run], out: Path) -> list[Path]:
     return written
 
 
-def write_report(runs: list[Run], diffs: list[Difference], out: Path) -> list[Path]:
+def write_report(runs: list[Run], diffs: list[Difference], out: Path, plots: bool = True,
+                 ) -> list[Path]:
+    """compare.md, compare.csv and (``plots``) the overlay PNGs in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     table = markdown_table(runs, diffs)
     atomic_write_text(out / "compare.md", table)
-    rows = ["observable,run,where,max_abs,max_rel,points,failed_points"]
-    rows += [f"{d.observable},{d.run},{d.where},{d.max_abs!r},{d.max_rel!r},{d.points},{d.failed_points}"
-             for d in diffs]
-    atomic_write_text(out / "compare.csv", "\n".join(rows) + "\n")
-    return [out / "compare.md", out / "compare.csv", *plot_overlays(runs, out)]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["observable", "run", "where", "max_abs", "max_rel", "points", "failed_points",
+                "rtol", "atol", "verdict"])
+    for d in diffs:
+        w.writerow([d.observable, d.run, d.where, repr(d.max_abs), repr(d.max_rel), d.points,
+                    d.failed_points, "" if d.tolerance is None else repr(d.tolerance.rtol),
+                    "" if d.tolerance is None else repr(d.tolerance.atol), d.verdict])
+    atomic_write_text(out / "compare.csv", buf.getvalue())
+    return [out / "compare.md", out / "compare.csv", *(plot_overlays(runs, out) if plots else [])]

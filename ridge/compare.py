@@ -453,8 +453,13 @@ def verdict(diffs: list[Difference]) -> str:
     failed = [d for d in diffs if not d.ok]
     gated = [d for d in diffs if d.gated]
     if failed:
-        return "FAIL: " + "; ".join(f"{d.observable} ({d.run}): {d.verdict[len('FAIL: '):]}"
-                                    for d in failed)
+        groups: dict[tuple[str, str], list[str]] = {}
+        for d in failed:
+            reason = d.problem or "tolerance exceeded"
+            item = d.observable if d.problem else f"{d.observable} ({d.failed_points} points)"
+            groups.setdefault((d.run, reason), []).append(item)
+        return "FAIL: " + "; ".join(f"{run}: {reason}: {', '.join(items)}"
+                                    for (run, reason), items in groups.items())
     if not gated:
         return ("report only: no tolerance given (--rtol, --atol or --tolerances), so no "
                 "verdict")
@@ -477,8 +482,8 @@ def markdown_table(runs: list[Run], diffs: list[Difference]) -> str:
         changed = {k: v for k, v in q.items() if p.get(k) != v}
         if changed or run.summary.get("case") != ref.summary.get("case"):
             lines.append(f"*Note: {run.label} differs: "
-                         + ", ".join(f"{k} = {_num(v)}" for k, v in changed.items())
-                         + f" (case {run.summary.get('case')})*")
+                         + ", ".join([f"{k} = {_num(v)}" for k, v in changed.items()]
+                                     + [f"case {run.summary.get('case')}"]) + "*")
     for run in runs:
         if run.status != "ok":
             lines.append(f"*Note: {run.label} has status {shown(run.status)}, not 'ok' "

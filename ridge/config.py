@@ -202,8 +202,32 @@ def _check_depth(obj: Any, where: str) -> None:
             stack.extend((v, depth + 1) for v in node)
 
 
+def _check_key_depth(text: str, where: str) -> None:
+    """Refuse a dotted key or table header deeper than :data:`MAX_DEPTH` before parsing it:
+    tomllib takes time quadratic in the depth (minutes for ``[a.a.a…]`` 10⁵ deep). Only lines with
+    that many dots are scanned, up to the ``=`` or ``]`` that ends their key, outside quotes."""
+    for n, line in enumerate(text.splitlines(), 1):
+        if line.count(".") <= MAX_DEPTH:
+            continue
+        s = line.lstrip()
+        header = s.startswith("[")
+        dots, quote = 0, None
+        for ch in s.lstrip("["):
+            if quote:
+                quote = None if ch == quote else quote
+            elif ch in "\"'":
+                quote = ch
+            elif ch == "." :
+                dots += 1
+            elif ch in ("]" if header else "=#["):
+                break
+        if dots >= MAX_DEPTH:
+            raise ConfigError(f"{where}: line {n}: a key nested deeper than {MAX_DEPTH} levels")
+
+
 def _loads(text: str, where: str) -> dict:
     """``tomllib.loads`` whose nesting is checked; a recursion overflow is a one-line error."""
+    _check_key_depth(text, where)
     try:
         raw = tomllib.loads(text)
     except RecursionError:

@@ -134,6 +134,7 @@ def _is_float(v: str) -> bool:
 
 def _check_times(path: Path, t: np.ndarray) -> None:
     """History times: ``0 ≤ t``, strictly increasing, ``inf`` only last (a static run's row)."""
+    t = t.tolist()  # Python floats: their repr is the number under any numpy
     for i, tt in enumerate(t):
         if math.isnan(tt) or tt < 0:
             raise ConfigError(f"{path}: row {i + 2}: t = {tt!r}: must be a number in [0, inf]")
@@ -147,7 +148,7 @@ def _split_profiles(path: Path, p: dict[str, np.ndarray]) -> dict[float, dict[st
     """profiles.csv as snapshots: rows grouped by ``t`` in increasing order, ``x`` increasing."""
     if not p:
         return {}
-    t, x = p["t"], p["x"]
+    t, x = p["t"].tolist(), p["x"].tolist()
     for i in range(len(t)):
         if math.isnan(t[i]) or t[i] < 0:
             raise ConfigError(f"{path}: row {i + 2}: t = {t[i]!r}: must be a number in [0, inf]")
@@ -160,8 +161,8 @@ def _split_profiles(path: Path, p: dict[str, np.ndarray]) -> dict[float, dict[st
             raise ConfigError(f"{path}: row {i + 2}: x = {x[i]!r} does not follow {x[i - 1]!r}: "
                               "x must increase within a snapshot")
     out = {}
-    for tt in np.unique(t):
-        sel = t == tt
+    for tt in np.unique(p["t"]):
+        sel = p["t"] == tt
         out[float(tt)] = {k: v[sel] for k, v in p.items() if k != "t"}
     return out
 

@@ -44,7 +44,7 @@ bench: setup
 
 ## make converge: the refinement studies of results/convergence/*.toml (several minutes)
 converge: setup
-	$(RIDGE) converge results/convergence/*.toml
+	$(RIDGE) converge --force results/convergence/*.toml
 
 clean:
 	rm -rf $(OUT) .pytest_cache

@@ -5,7 +5,9 @@
     ridge converge STUDY.toml [...] [--out DIR]
 
 Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
-2 bad input (one line naming the key, the value and the allowed range; nothing written).
+2 bad input (one line naming the key, the value and the allowed range; nothing written) — also a
+run folder another run holds, or a checkpoint that is not this run's; 74 (EX_IOERR) the disk is
+full: the finished steps are kept, free space and continue with ``--resume``.
 """
 
 from __future__ import annotations
@@ -94,7 +96,8 @@ def cmd_converge(args) -> int:
     from .converge import run_study
 
     for study in args.studies:
-        result = run_study(study, Path(args.out) if args.out else None, quiet=args.quiet)
+        result = run_study(study, Path(args.out) if args.out else None, quiet=args.quiet,
+                           force=args.force)
         orders = ", ".join(f"{k} {v:.2f}" for k, v in result["observed_order"].items())
         expected = result.get("expected_order")
         _say(f"ridge: {result['study']}: observed orders {orders}"
@@ -129,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("converge", help="refinement studies: error tables, observed orders, plots")
     v.add_argument("studies", nargs="+", help="study TOML files (see ridge/converge.py)")
     v.add_argument("--out", help="output folder (default: beside the study file, named after it)")
+    v.add_argument("--force", action="store_true",
+                   help="replace the results of an earlier run of the study in its folder")
     v.add_argument("--quiet", action="store_true")
     v.set_defaults(func=cmd_converge)
     return parser
@@ -158,6 +163,13 @@ def main(argv=None) -> int:
         mpi.abort_all(130)
         return 130
     except Exception as exc:  # an unexpected failure: under MPI end every rank, not just this one
+        from .rundir import disk_full
+        if disk_full(exc):
+            where = f"--out {args.out}" if getattr(args, "out", None) else "output"
+            _say(f"ridge: error: {where}: {exc.strerror}; the finished steps are kept, free "
+                 "space and continue with --resume", err=True)
+            mpi.abort_all(74)
+            return 74
         if mpi.size() > 1:
             import traceback
             traceback.print_exc()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import itertools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -65,6 +66,9 @@ class OutputSettings:
     fields: bool = setting(True, "write ParaView fields at the snapshots (solvers that have them)")
     checkpoint_every: int = setting(50, "steps between checkpoints of the solver state (0: none)",
                                     range=Range(0, 10**9))
+    max_output_mb: float = setting(1000.0, "largest estimated CSV output, and history held in "
+                                   "memory, of one run in MB (ridge/budget.py)",
+                                   range=Range(0.0, 1e7, open_lo=True))
 
 
 def _load_class(spec: str):
@@ -144,18 +148,7 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
 
     time = parse_section(TimeSettings, "time", raw.get("time"))
     output = parse_section(OutputSettings, "output", raw.get("output"))
-    half = 0.5 * params.L
-    for xp in output.probes:
-        if not -half < xp < half:
-            raise ConfigError(f"[output] probes contains {xp:g}: must be in (-L/2, L/2) = "
-                              f"({-half:g}, {half:g})")
-    if output.x_lo >= half:
-        raise ConfigError(f"[output] x_lo = {output.x_lo:g}: must be in [0, L/2) = [0, {half:g})")
-    if Case(case) is not Case.STATIC:
-        for s in output.snapshots:
-            if s > time.t_end:
-                raise ConfigError(f"[output] snapshots contains {s:g}: must be in [0, t_end] = "
-                                  f"[0, {time.t_end:g}]")
+    _cross_check(Case(case), params, time, output)
 
     sections = {}
     for name in SECTION_CLASSES:
@@ -173,10 +166,40 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
             raise ConfigError(f"[sweep] {key} = {values_!r}: must be a non-empty list of numbers")
         for v in values_:
             Parameters(**{**dataclasses.asdict(params), key: v})  # validates each value
-        sweep[key] = tuple(float(v) for v in values_)
+        seen = [float(v) for v in values_]
+        dup = next((v for i, v in enumerate(seen) if v in seen[:i]), None)
+        if dup is not None:
+            raise ConfigError(f"[sweep] {key} contains {dup!r} twice: each value must be distinct")
+        sweep[key] = tuple(seen)
+    # every point must pass the checks a single run gets (a swept L moves the probe bounds)
+    for values in itertools.product(*sweep.values()):
+        point = dict(zip(sweep, values))
+        try:
+            _cross_check(Case(case), params.replace(**point), time, output)
+        except ConfigError as exc:
+            where = ", ".join(f"{k} = {v!r}" for k, v in point.items())
+            raise ConfigError(f"[sweep] point {where}: {exc}") from None
 
     return RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
                      sections=sections, sweep=sweep, source=source)
+
+
+def _cross_check(case: Case, params: Parameters, time: TimeSettings,
+                 output: OutputSettings) -> None:
+    """The checks between sections (probes and x_lo inside the layer, snapshots inside t_end)."""
+    half = 0.5 * params.L
+    for xp in output.probes:
+        if not -half < xp < half:
+            raise ConfigError(f"[output] probes contains {xp:g}: must be in (-L/2, L/2) = "
+                              f"({-half:g}, {half:g})")
+    if output.x_lo >= half:
+        raise ConfigError(f"[output] x_lo = {output.x_lo:g}: must be in [0, L/2) = [0, {half:g})")
+    if Case(case) is not Case.STATIC:
+        for s in output.snapshots:
+            if s > time.t_end:
+                raise ConfigError(f"[output] snapshots contains {s:g}: must be in [0, t_end] = "
+                                  f"[0, {time.t_end:g}]")
+
 
 
 def _parse_value(text: str) -> Any:

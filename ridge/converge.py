@@ -25,6 +25,7 @@ static row), with ``e`` the reference aligned by :func:`ridge.compare._align`; t
 from __future__ import annotations
 
 import math
+import re
 import time
 from pathlib import Path
 
@@ -106,11 +107,39 @@ def _errors(run, ref, names):
     return out
 
 
-def run_study(path: str | Path, out: Path | None = None, quiet: bool = False) -> dict:
+#: a study's name is a folder name: it may not climb out of (``..``) or past (``/x``) its place
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
+#: what a study writes into its folder (with ``--force`` these are replaced, nothing else)
+STUDY_FILES = ("errors.csv", "orders.json")
+
+
+def _check_out(out: Path, name: str, force: bool) -> None:
+    """Refuse a non-empty study folder unless ``force``, and with it a folder holding files the
+    study does not write. Writes nothing."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not force:
+        raise ConfigError(f"--out {out}: folder exists and is not empty; pass --force to "
+                          "replace the study's results")
+    mine = set(STUDY_FILES) | {f"{name}.png"}
+    bad = next((p for p in sorted(out.iterdir()) if p.name not in mine and not p.name.startswith(".")), None)
+    if bad is not None:
+        raise ConfigError(f"--out {out}: --force replaces only the study's files, and {bad} is "
+                          "not one; move it away or choose another folder")
+
+
+def run_study(path: str | Path, out: Path | None = None, quiet: bool = False,
+              force: bool = False) -> dict:
     path = Path(path)
     study = _load_study(path)
     name = study.get("name", path.stem)
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or name in (".", ".."):
+        raise ConfigError(f"[study] name = {str(name)[:60]!r}: must be a folder name (letters, "
+                          "digits, '.', '_', '-'; no '/', not '..')")
     out = Path(out) if out else path.parent / name
+    _check_out(out, name, force)
     base_file = _base_path(study, path)
     base_raw = read_toml(base_file)
     base_raw = apply_overrides(base_raw, list(study.get("set", [])))

@@ -10,6 +10,7 @@ so bad input leaves no output folder behind.
 
 from __future__ import annotations
 
+import io
 import itertools
 import json
 import math
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import mpi
+from . import budget, mpi, rundir
 from .config import RunConfig
 from .observables import (OBSERVABLES, Profile, observe, late_time_rate, probe_column, rescaled_height,
                           surface_grid)
@@ -30,7 +31,8 @@ from .schema import ConfigError
 from .solvers import SolverError, create_solver
 from .timegrid import TimeGrid
 
-__all__ = ["run", "run_single", "sample_points", "time_grid", "history_columns", "prepare_out_dir"]
+__all__ = ["run", "run_single", "sample_points", "time_grid", "history_columns", "prepare_out_dir",
+           "sweep_points", "sweep_value_name"]
 
 
 def sample_points(config: RunConfig) -> np.ndarray:
@@ -49,29 +51,20 @@ def history_columns(config: RunConfig) -> list[str]:
 
 
 def prepare_out_dir(out: Path, force: bool) -> None:
-    """Refuse a non-empty folder unless ``force``; check it can be written. Creates nothing."""
+    """Refuse a non-empty folder unless ``force``, and with ``force`` one holding a file ridge did
+    not write (:func:`ridge.rundir.clear` removes the rest later, just before the run writes).
+    Writes nothing; the caller holds the folder's lock (which made the folder)."""
     out = Path(out)
-    if out.exists():
-        if not out.is_dir():
-            raise ConfigError(f"--out {out}: exists and is not a folder")
-        if any(out.iterdir()) and not force:
+    if not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    if mpi.is_root() and not rundir.is_empty(out):
+        if not force:
             raise ConfigError(f"--out {out}: folder exists and is not empty; pass --force to "
                               "overwrite it")
-        probe = out
-    else:
-        probe = next((a for a in out.absolute().parents if a.exists()), Path("/"))
-    if not (probe.is_dir() and _writable(probe)):
-        raise ConfigError(f"--out {out}: {probe} is not a writable folder")
-
-
-def _writable(path: Path) -> bool:
-    """Try it (permission bits do not bind root): make and remove a hidden folder in ``path``."""
-    import tempfile
-    try:
-        os.rmdir(tempfile.mkdtemp(dir=path, prefix=".ridge-probe-"))
-        return True
-    except OSError:
-        return False
+        bad = rundir._foreign(out)
+        if bad is not None:
+            raise ConfigError(f"--out {out}: --force removes only ridge's run files, and {bad} is "
+                              "not one; move it away or choose another folder")
 
 
 def _make_dir(out: Path) -> None:
@@ -81,26 +74,51 @@ def _make_dir(out: Path) -> None:
         mpi.comm().barrier()
 
 
+def sweep_points(config: RunConfig) -> list[tuple[str, tuple, RunConfig]]:
+    """``(folder name, values, config)`` of every point of ``config``'s ``[sweep]``; the
+    configs passed the cross-checks in :func:`ridge.config.parse_config` already."""
+    keys = list(config.sweep)
+    out = []
+    for values in itertools.product(*(config.sweep[k] for k in keys)):
+        name = ",".join(f"{k}={sweep_value_name(v)}" for k, v in zip(keys, values))
+        out.append((name, values, config.replace(sweep={}).with_params(**dict(zip(keys, values)))))
+    return out
+
+
+def sweep_value_name(v: float) -> str:
+    """``format(v, 'g')`` when it reads back as ``v`` (``G=0.1``, ``G=10``), else ``repr``
+    (``G=0.1000001``): two different values never share a folder."""
+    short = format(v, "g")
+    return short if float(short) == v else repr(float(v))
+
+
+def _preflight(config: RunConfig) -> None:
+    """What a run checks before it writes anything: the grids and the size of its output."""
+    budget.check(config, sample_points(config), time_grid(config))
+
+
 def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True,
         resume: bool = False) -> list[dict]:
     """Run ``config`` (each point of its ``[sweep]``) into ``out``; return the summaries."""
     out = Path(out)
-    if resume:
-        if config.sweep:
-            raise ConfigError("--resume: not for a [sweep]; resume the unfinished point's folder")
-        return [run_single(config, out, progress=progress, resume=True)]
-    prepare_out_dir(out, force)
+    if resume and config.sweep:
+        raise ConfigError("--resume: not for a [sweep]; resume the unfinished point's folder")
     if not config.sweep:
-        return [run_single(config, out, force=True, progress=progress)]
-    keys = list(config.sweep)
-    combos = list(itertools.product(*(config.sweep[k] for k in keys)))
-    # validate every point before anything is written
-    configs = [config.replace(sweep={}).with_params(**dict(zip(keys, values))) for values in combos]
-    summaries = []
-    for cfg, values in zip(configs, combos):
-        name = ",".join(f"{k}={format(v, 'g')}" for k, v in zip(keys, values))
-        summaries.append(run_single(cfg, out / name, force=True, progress=progress))
-    _write_sweep_table(out, keys, combos, summaries)
+        return [run_single(config, out, force=force, progress=progress, resume=resume)]
+    points = sweep_points(config)
+    for _, _, cfg in points:  # every point is checked before anything is written
+        _preflight(cfg)
+    with rundir.locked(out):
+        prepare_out_dir(out, force)
+        rundir.clear(out)
+        summaries = []
+        try:
+            for name, _, cfg in points:
+                summaries.append(run_single(cfg, out / name, force=True, progress=progress))
+        except ConfigError:
+            rundir.clear(out)  # a point refused its input: the sweep leaves nothing
+            raise
+        _write_sweep_table(out, list(config.sweep), [v for _, v, _ in points], summaries)
     return summaries
 
 
@@ -122,16 +140,36 @@ def _checkpoint_path(out: Path) -> Path:
     return out / CHECKPOINT
 
 
-def _write_checkpoint(out: Path, step: int, t: float, profile, state: dict) -> None:
+def _write_checkpoint(out: Path, step: int, t: float, profile, state: dict, fp: dict,
+                      streams: dict) -> None:
     """The solver state after ``step`` — global, the same on every rank (the solver's
-    ``state()`` contract) — written by rank 0, atomically."""
+    ``state()`` contract) — with what it belongs to (``fp``: config, mesh, code) and the rows
+    and sha256 of each stream it covers; written by rank 0, atomically."""
     if not mpi.is_root():
         return
     path = _checkpoint_path(out)
     tmp = path.with_name(f".{path.name}.tmp.npz")
-    np.savez(tmp, _step=step, _t=t, _x=profile.x, _ux=profile.ux, _uy=profile.uy,
-             _slope=profile.slope, _dux=profile.dux, **state)
-    os.replace(tmp, path)
+    extra = {f"_fp_{k}": np.array(v) for k, v in fp.items()}
+    for name, stream in streams.items():
+        d = stream.digest()
+        extra[f"_rows_{name}"] = np.array(d["rows"])
+        extra[f"_sha_{name}"] = np.array(d["sha256"])
+    buf = io.BytesIO()  # built in memory: a full disk then fails one plain write, not zipfile
+    np.savez(buf, _step=step, _t=t, _x=profile.x, _ux=profile.ux, _uy=profile.uy,
+             _slope=profile.slope, _dux=profile.dux, **extra, **state)
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            view = memoryview(buf.getbuffer())
+            while view:
+                view = view[os.write(fd, view):]
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        if tmp.exists():
+            tmp.unlink()
+        raise
 
 
 def _fault_injection(step: int) -> None:
@@ -143,62 +181,104 @@ def _fault_injection(step: int) -> None:
             raise RuntimeError(f"injected fault on rank {rank} at step {step}")
 
 
-def _resume_point(config: RunConfig, out: Path, columns: list[str]):
-    """Where a killed run stopped: its rows up to the last checkpoint, and the checkpoint."""
+def _resume_state(config: RunConfig, out: Path) -> str:
+    """What ``--resume`` finds in ``out``: ``"finishing"`` (killed during its finish) or
+    ``"running"`` (killed while stepping); a finished, foreign or empty folder is refused."""
     run_file = out / RUN_FILE
     if not run_file.is_file():
         raise ConfigError(f"--resume: {out} holds no started run ({RUN_FILE} missing)")
-    if json.loads(run_file.read_text()).get("config") != json.loads(json.dumps(config.as_dict())):
+    try:
+        started = json.loads(run_file.read_text()).get("config")
+    except (OSError, ValueError, UnicodeDecodeError, AttributeError):
+        raise ConfigError(f"--resume: {run_file} is corrupt; rerun with --force") from None
+    if started != json.loads(json.dumps(config.as_dict())):
         raise ConfigError(f"--resume: the config differs from the one {out} was started with "
                           f"(see {run_file})")
-    if (out / "history.csv").exists() and not (out / "history.csv.part").exists():
+    if (out / "summary.json").exists():
         raise ConfigError(f"--resume: {out} holds a finished run; nothing to resume")
+    return "finishing" if (out / "summary.json.part").exists() else "running"
+
+
+def _resume_point(out: Path, fp: dict):
+    """Where a killed run stopped: its checkpoint, checked against this run's fingerprint, and
+    the rows of each stream it covers; ``None`` when there is no checkpoint (start over)."""
     ckpt = _checkpoint_path(out)
-    if not ckpt.is_file() or not (out / "history.csv.part").is_file():
-        return None, []
-    data = dict(np.load(ckpt))
-    step = int(data.pop("_step"))
-    with open(out / "history.csv.part") as fh:
-        lines = fh.read().splitlines()
-    if lines[0].split(",") != columns or len(lines) - 1 < step + 1:
-        raise ConfigError(f"--resume: {out}/history.csv.part does not match its checkpoint")
-    rows = [dict(zip(columns, map(float, line.split(",")))) for line in lines[1:step + 2]]
-    return (step, data), rows
+    if not ckpt.is_file():
+        return None
+    try:
+        with np.load(ckpt, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+        got = {k: str(data.pop(f"_fp_{k}")) for k in fp}
+        step = int(data.pop("_step"))
+        covered = {name: (int(data.pop(f"_rows_{name}")), str(data.pop(f"_sha_{name}")))
+                   for name in ("history", "profiles")}
+        for key in ("_t", "_x", "_ux", "_uy", "_slope", "_dux"):
+            data[key] = data[key]
+    except Exception:  # a truncated or foreign file: zip, npy or key errors of every kind
+        raise ConfigError(f"--resume: {ckpt} is corrupt or not a ridge checkpoint; rerun with "
+                          "--force") from None
+    for key in ("config", "mesh", "code"):
+        if got[key] != fp[key]:
+            raise ConfigError(f"--resume: {ckpt} belongs to another {key} (checkpoint "
+                              f"{got[key][:12]}, this run {fp[key][:12]}); rerun with --force")
+    if covered["history"][0] != step + 1:
+        raise ConfigError(f"--resume: {ckpt} is corrupt (step {step}, "
+                          f"{covered['history'][0]} rows); rerun with --force")
+    return step, data, covered
+
+
+def _rows_of(part: Path, columns: list[str], n: int) -> list[dict]:
+    lines = part.read_text().splitlines()[1: n + 1]
+    try:
+        return [dict(zip(columns, map(float, line.split(",")))) for line in lines]
+    except ValueError:
+        raise ConfigError(f"--resume: {part} is corrupt; rerun with --force") from None
 
 
 def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool = True,
                resume: bool = False) -> dict:
     """One case, one solver: write ``history.csv``, ``profiles.csv``, ``summary.json`` to ``out``.
 
-    Time-dependent runs write a checkpoint every ``[output] checkpoint_every`` steps (when the
-    solver can give its state); ``resume=True`` continues a killed run from its last checkpoint
-    and ends with the same files as an uninterrupted run.
+    Holds ``out``'s lock throughout (:mod:`ridge.rundir`). Time-dependent runs write a
+    checkpoint every ``[output] checkpoint_every`` steps (when the solver can give its state);
+    ``resume=True`` continues a killed run from its last checkpoint and ends with the same files
+    as an uninterrupted run.
     """
     out = Path(out)
-    if not resume:
-        prepare_out_dir(out, force)
+    _preflight(config)
+    with rundir.locked(out):
+        if not resume:
+            prepare_out_dir(out, force)
+        return _run_single(config, out, progress, resume)
+
+
+def _run_single(config: RunConfig, out: Path, progress: bool, resume: bool) -> dict:
     wall0 = time.perf_counter()
     x = sample_points(config)
     grid = time_grid(config)
     warnings = list(config.params.physics_warnings())
     fields_dir = out / "fields" if config.output.fields else None
     columns = history_columns(config)
-    start, rows = _resume_point(config, out, columns) if resume else (None, [])
+    if resume and _resume_state(config, out) == "finishing":
+        return rundir.complete_finish(out, config)
     solver = create_solver(config, x, grid, fields_dir)  # may reject its own settings
+    fp = rundir.fingerprint(config, getattr(solver, "info", {}))
+    start = _resume_point(out, fp) if resume else None
     can_checkpoint = (grid is not None and callable(getattr(solver, "state", None))
                       and config.output.checkpoint_every > 0)
 
+    if not resume:
+        rundir.clear(out)  # --force: the old run's files go only now, when this one can start
     _make_dir(out)
     if not resume:
         write_json(out / RUN_FILE, {"config": config.as_dict(), "mpi_ranks": mpi.size()})
     probes = config.output.probes
     snaps = sorted(config.output.snapshots) if grid is not None else [math.inf]
-    t_done = rows[-1]["t"] if rows else -math.inf
-    history = CsvStream(out / "history.csv", columns, resume=bool(rows))
-    profiles = CsvStream(out / "profiles.csv", ["t", "x", "ux", "uy", "slope"], resume=bool(rows),
-                         keep=lambda line: float(line.split(",", 1)[0]) <= t_done)
-    if rows:
-        history.truncate(len(rows))
+    covered = start[2] if start else {}
+    history = CsvStream(out / "history.csv", columns, resume=covered.get("history"))
+    profiles = CsvStream(out / "profiles.csv", ["t", "x", "ux", "uy", "slope"],
+                         resume=covered.get("profiles"))
+    rows = _rows_of(history.part, columns, covered["history"][0]) if start else []
     bar = Progress(grid.t_end if grid else math.inf, f"{config.solver} {config.case}", progress)
     last, error = None, None
     validity = ValidityWatch(config)
@@ -227,7 +307,8 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
             last = profile
             validity.see(t, profile)
             if can_checkpoint and step > 0 and step % config.output.checkpoint_every == 0:
-                _write_checkpoint(out, step, t, profile, solver.state())
+                _write_checkpoint(out, step, t, profile, solver.state(), fp,
+                                  {"history": history, "profiles": profiles})
             t_observe += t1 - t0
             t_output += time.perf_counter() - t1
             bar.update(t)
@@ -239,12 +320,6 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         profiles.abandon()
         raise
     bar.close()
-    history.close()
-    profiles.close()
-    if mpi.size() > 1:
-        mpi.comm().barrier()  # every rank has read the checkpoint before it goes
-    if mpi.is_root() and _checkpoint_path(out).exists():
-        _checkpoint_path(out).unlink()
 
     summary = {
         "status": "ok" if error is None else "failed",
@@ -254,6 +329,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         "config": config.as_dict(),
         "source": config.source,
         "versions": software_versions(),
+        "fingerprint": fp,
         "mpi_ranks": mpi.size(),
         "samples": len(x),
         "steps": len(rows),
@@ -275,7 +351,12 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
     summary["validity"] = validity.as_dict()
     summary["driver_seconds"] = {"observables": t_observe, "output_and_checkpoints": t_output}
     summary["wall_seconds"] = time.perf_counter() - wall0
-    write_json(out / "summary.json", summary)
+    try:
+        rundir.finish(out, summary, (profiles, history), _checkpoint_path(out))
+    except BaseException:
+        history.abandon()
+        profiles.abandon()
+        raise
     if error is not None:
         raise error
     return summary

@@ -4,13 +4,15 @@
   killed run keeps every finished step; renamed to ``history.csv`` when the run ends (also when
   it fails: the rows written are valid).
 - ``profiles.csv``: ``t, x, ux, uy, slope`` at the snapshot times, streamed the same way.
-- ``summary.json``: written whole to a temporary name and renamed.
+- ``summary.json``: written whole to ``summary.json.part`` and renamed last (the commit of a run:
+  :func:`ridge.rundir.finish`).
 
 Floats are written with ``repr`` (shortest round-trip), so CSVs are bit-reproducible.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import json
 import math
@@ -82,50 +84,74 @@ def write_json(path: Path, obj) -> None:
 class CsvStream:
     """A CSV written row by row to ``<path>.part`` (flushed), renamed to ``path`` by :meth:`close`.
 
-    ``resume=True`` reopens an existing ``.part`` for appending, keeping the lines ``keep``
-    accepts (all by default; :meth:`truncate` keeps a number of rows instead).
+    :meth:`digest` is the number of rows and the sha256 of every byte written so far (a
+    checkpoint stores it). ``resume=(rows, sha256)`` reopens an existing ``.part`` for
+    appending, keeping its header and first ``rows`` rows, which must hash to ``sha256``
+    (anything else is a :class:`~ridge.schema.ConfigError`: the file is not the one the
+    checkpoint saw).
     """
 
-    def __init__(self, path: Path, columns: list[str], resume: bool = False, keep=None):
+    def __init__(self, path: Path, columns: list[str], resume: tuple[int, str] | None = None):
         self.path, self.columns = Path(path), list(columns)
         self.part = self.path.with_name(self.path.name + ".part")
         self._fh = None
+        self.rows = 0
+        self._sha = hashlib.sha256()
         if not mpi.is_root():
             return
-        if resume and self.part.exists():
-            lines = self.part.read_text().splitlines()
-            body = [ln for ln in lines[1:] if keep is None or keep(ln)]
-            self._rewrite([lines[0], *body])
+        if resume is not None:
+            kept = self._verified(*resume)
+            self._rewrite(kept)
+            self._sha.update(kept.encode())
+            self.rows = resume[0]
             self._fh = open(self.part, "a")
         else:
             self._fh = open(self.part, "w")
-            self._fh.write(",".join(self.columns) + "\n")
-            self._fh.flush()
+            self._emit(",".join(self.columns) + "\n")
 
-    def _rewrite(self, lines: list[str]) -> None:
+    def _verified(self, rows: int, sha256: str) -> str:
+        from .schema import ConfigError
+
+        try:
+            lines = self.part.read_text().split("\n")
+        except (OSError, UnicodeDecodeError):
+            raise ConfigError(f"--resume: {self.part} is missing or unreadable; rerun with "
+                              "--force") from None
+        kept = "\n".join(lines[: rows + 1]) + "\n"
+        if (len(lines) < rows + 2 or lines[0] != ",".join(self.columns)
+                or hashlib.sha256(kept.encode()).hexdigest() != sha256):
+            raise ConfigError(f"--resume: {self.part} does not match its checkpoint (its first "
+                              f"{rows} rows changed); rerun with --force")
+        return kept
+
+    def _emit(self, text: str) -> None:
+        self._fh.write(text)
+        self._fh.flush()
+        self._sha.update(text.encode())
+
+    def _rewrite(self, text: str) -> None:
         tmp = self.part.with_name(self.part.name + ".tmp")
-        tmp.write_text("\n".join(lines) + "\n")
-        os.replace(tmp, self.part)
+        try:
+            tmp.write_text(text)
+            os.replace(tmp, self.part)
+        except BaseException:
+            if tmp.exists():
+                tmp.unlink()
+            raise
 
-    def truncate(self, rows: int) -> None:
-        """Keep the header and the first ``rows`` rows (the part a checkpoint covers)."""
-        if self._fh is None:
-            return
-        self._fh.close()
-        lines = self.part.read_text().splitlines()
-        self._rewrite(lines[: rows + 1])
-        self._fh = open(self.part, "a")
+    def digest(self) -> dict:
+        return {"rows": self.rows, "sha256": self._sha.hexdigest()}
 
     def write(self, row: dict) -> None:
         if self._fh is not None:
-            self._fh.write(",".join(fmt(row[c]) for c in self.columns) + "\n")
-            self._fh.flush()
+            self.rows += 1
+            self._emit(",".join(fmt(row[c]) for c in self.columns) + "\n")
 
     def write_many(self, rows) -> None:
         if self._fh is not None:
-            for row in rows:
-                self._fh.write(",".join(fmt(row[c]) for c in self.columns) + "\n")
-            self._fh.flush()
+            lines = [",".join(fmt(row[c]) for c in self.columns) + "\n" for row in rows]
+            self.rows += len(lines)
+            self._emit("".join(lines))
 
     def close(self) -> None:
         """Finish: rename the ``.part`` to the final name."""
@@ -135,10 +161,14 @@ class CsvStream:
             os.replace(self.part, self.path)
 
     def abandon(self) -> None:
-        """Stop without finishing: the ``.part`` stays for ``--resume``."""
+        """Stop without finishing: the ``.part`` stays for ``--resume`` (a close that fails —
+        the disk is full — loses only the unflushed tail, which no checkpoint covers)."""
         if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+            fh, self._fh = self._fh, None
+            try:
+                fh.close()
+            except OSError:
+                pass
 
 
 VERSIONED = ("numpy", "scipy", "fenics-dolfinx", "fenics-ufl", "petsc4py", "mpi4py", "gmsh",

@@ -113,6 +113,12 @@ def test_existing_output_folder_needs_force(tmp_path, capsys):
     (out / "keep.txt").write_text("mine")
     assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet"]) == 2
     assert "--force" in capsys.readouterr().err
+    # --force removes ridge's run files only: a user's file is refused, named, and kept
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet",
+                 "--force"]) == 2
+    assert "keep.txt" in capsys.readouterr().err and (out / "keep.txt").read_text() == "mine"
+    (out / "keep.txt").unlink()
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet"]) == 0
     assert main(["run", str(GROWTH), "--out", str(out), "--set", "case=static", "--quiet",
                  "--force"]) == 0
 

@@ -106,8 +106,11 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
     if not config.sweep:
         return [run_single(config, out, force=force, progress=progress, resume=resume)]
     points = sweep_points(config)
-    for _, _, cfg in points:  # every point is checked before anything is written
-        _preflight(cfg)
+    for name, _, cfg in points:  # every point is checked before anything is written
+        try:
+            _preflight(cfg)
+        except ConfigError as exc:
+            raise ConfigError(f"[sweep] point {name}: {exc}") from None
     with rundir.locked(out):
         prepare_out_dir(out, force)
         rundir.clear(out)

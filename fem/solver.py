@@ -388,8 +388,9 @@ class FemSolver:
         W = self.W
         rhs = self.F1.duplicate()
         t_run = time.perf_counter()
-        writer = _FieldWriter(self) if self.fields_dir is not None and \
-            self.config.output.fields else None
+        writer = _FieldWriter(self, resume=start and (int(start["step"]),
+                                                   self.grid.times[int(start["step"])])) \
+            if self.fields_dir is not None and self.config.output.fields else None
         snapshots = sorted(set(float(s) for s in self.config.output.snapshots))
 
         def set_rhs(force, history=None):
@@ -526,14 +527,28 @@ class _FieldWriter:
     file series each (:func:`fem.compat.field_writer`: VTX/ADIOS2 ``.bp`` where dolfinx has
     ADIOS2, else VTK ``.pvd``)."""
 
-    def __init__(self, solver: FemSolver):
+    NAMES = ("u", "p", "maxwell_stress")
+
+    def __init__(self, solver: FemSolver, resume: tuple[int, float] | None = None):
+        """``resume = (step, t)`` of the checkpoint: the snapshots up to ``t`` are kept, the
+        new ones go to collections of their own, merged at :meth:`close` (fem/pvd.py)."""
         import ufl
         from dolfinx import fem
+
+        from . import pvd
 
         self.solver = solver
         mesh, W = solver.mesh, solver.W
         d = solver.fields_dir
         d.mkdir(parents=True, exist_ok=True)
+        self.tag = f"r{resume[0]}" if resume else None
+        vtk = compat.field_format() == "vtk"
+        if resume and vtk and mesh.comm.rank == 0:
+            for n in self.NAMES:
+                pvd.prune(d, n, resume[1])
+        mesh.comm.barrier()
+        # no '.' in a name: VTKFile cuts it at the first dot
+        stem = {n: f"{n}_{self.tag}" if self.tag else n for n in self.NAMES}
         self.V, self._V_to_W = compat.collapse(W.sub(0))
         self.Q, self._Q_to_W = compat.collapse(W.sub(1))
         T = compat.tensor_dg_space(mesh, 1)
@@ -544,12 +559,16 @@ class _FieldWriter:
         self._expr = fem.Expression(2 * ufl.sym(ufl.grad(self._wu)),
                                     compat.interpolation_points(T))
         comm = mesh.comm
-        self.files = {key: compat.field_writer(comm, d, name, [f])
+        self.files = {key: compat.field_writer(comm, d, stem[name], [f])
                       for key, name, f in (("u", "u", self.u), ("p", "p", self.p),
                                            ("h", "maxwell_stress", self.h2))}
-        self.times: list[float] = []
+        # after a resume: the snapshots kept from before the checkpoint come first
+        self.times: list[float] = [t for t, _ in pvd.datasets(d / "u.pvd")] if resume and vtk else []
+        self._merge = bool(resume) and vtk
         self.solver.info["fields"] = {"dir": str(d), "format": self.files["u"].format,
-                                      "files": {k: f.path.name for k, f in self.files.items()},
+                                      "files": {k: f.path.name.replace(f"_{self.tag}", "")
+                                                if self._merge else f.path.name
+                                                for k, f in self.files.items()},
                                       "times": self.times}
 
     def write(self, state, w, t: float):
@@ -564,5 +583,12 @@ class _FieldWriter:
         self.times.append(t)
 
     def close(self):
+        from . import pvd
+
         for f in self.files.values():
             f.close()
+        comm = self.solver.mesh.comm
+        comm.barrier()
+        if self._merge and comm.rank == 0:
+            for n in self.NAMES:
+                pvd.merge(self.solver.fields_dir, n, self.tag)

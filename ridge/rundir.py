@@ -49,8 +49,11 @@ RUN_FILES = ("run.json", "summary.json", "summary.json.part", "history.csv", "hi
 #: temporaries of ridge's atomic writes: ``.NAME.XXXX.tmp``, ``.checkpoint.npz.tmp.npz``,
 #: ``NAME.part.tmp``
 _TEMP = re.compile(r"^(\..+\.tmp(\..+)?|.+\.part\.tmp)$")
-#: dolfinx VTKFile output: NAME.pvd, NAME000003.pvtu, NAME_p0_000003.vtu (NAME may end .r<step>)
-_FIELD = re.compile(r"^[A-Za-z_]+(\.r\d+)?(\.pvd|\d{6}\.pvtu|_p\d+_\d{6}\.vtu)$")
+#: dolfinx VTKFile output: NAME.pvd, NAME000003.pvtu, NAME_p0_000003.vtu (NAME may end _r<step>:
+#: a resumed run's collection, fem/pvd.py)
+_FIELD = re.compile(r"^[A-Za-z_]+(_r\d+)?(\.pvd|\d{6}\.pvtu|_p\d+_\d{6}\.vtu)$")
+#: VTX (ADIOS2) output where dolfinx has it: a folder NAME.bp
+_BP = re.compile(r"^[A-Za-z_]+(_r\d+)?\.bp$")
 #: the folder of one sweep point: key=value[,key=value...]
 _POINT = re.compile(r"^[A-Za-z0-9_]+=[^,/]+(,[A-Za-z0-9_]+=[^,/]+)*$")
 FINISH_STAGES = ("start", "summary.json.part", "profiles.csv", "history.csv", "summary.json")
@@ -152,7 +155,8 @@ def _foreign(out: Path, top: bool = True) -> Path | None:
             continue
         if p.is_dir() and not p.is_symlink() and p.name == "fields":
             bad = next((q for q in sorted(p.iterdir())
-                        if not (q.is_file() and (_FIELD.match(q.name) or _TEMP.match(q.name)))), None)
+                        if not ((q.is_file() and (_FIELD.match(q.name) or _TEMP.match(q.name)))
+                                or (q.is_dir() and _BP.match(q.name)))), None)
             if bad is None:
                 continue
             return bad

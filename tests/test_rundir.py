@@ -268,3 +268,52 @@ def test_disk_full_is_one_line_no_litter_and_resumable(tmp_path, small_disk):
     assert main(["run", str(GROWTH), "--out", str(cut), *short, "--resume"]) == 0
     for name in ("history.csv", "profiles.csv"):
         assert (cut / name).read_bytes() == (ref / name).read_bytes()
+
+
+# --- ParaView fields across --resume ----------------------------------------------------------
+
+FEM = ["--set", "solver=fem", "--set", "mesh.rate=0.4", "--set", "time.t_end=0.1",
+       "--set", "output.snapshots=[0.0, 0.001, 0.01, 0.1]", "--set", "output.checkpoint_every=40",
+       "--quiet"]  # snapshots at steps 0, 65, 161, 265; checkpoints at 40, 80, 120, …
+
+
+def _field_data(folder: Path, name: str) -> list[tuple[float, list[bytes]]]:
+    """Each dataset of ``name.pvd``: its time and the bytes of its ``.vtu`` pieces."""
+    import xml.etree.ElementTree as ET
+    from fem.pvd import datasets
+
+    out = []
+    for t, pvtu in datasets(folder / f"{name}.pvd"):
+        pieces = [p.get("Source") for p in ET.parse(folder / pvtu).getroot().iter("Piece")]
+        out.append((t, [(folder / p).read_bytes() for p in pieces]))
+    return out
+
+
+@pytest.mark.fem
+def test_fem_fields_after_resume_keep_the_snapshots_before_the_checkpoint(tmp_path, monkeypatch):
+    """Killed at step 130 (checkpoint 120): the snapshots at t = 0 and 0.001 stay as they were
+    (same files, same numbers), the resumed run adds 0.01 and 0.1, and every field equals the
+    uninterrupted run's byte for byte (serial FEM is deterministic: test_resume)."""
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", str(GROWTH), "--out", str(ref), *FEM]) == 0
+    monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:170")  # after the snapshot at step 161
+    with pytest.raises(RuntimeError, match="injected fault"):
+        main(["run", str(GROWTH), "--out", str(cut), *FEM])
+    monkeypatch.delenv("RIDGE_INJECT_FAULT")
+    names = ("u000000.pvtu", "u000001.pvtu", "u_p0_000000.vtu", "u_p0_000001.vtu")
+    early = {n: (cut / "fields" / n).read_bytes() for n in names}  # t = 0 and 0.001
+    assert main(["run", str(GROWTH), "--out", str(cut), *FEM, "--resume"]) == 0
+    for name in ("u", "p", "maxwell_stress"):
+        a, b = _field_data(cut / "fields", name), _field_data(ref / "fields", name)
+        assert [t for t, _ in a] == pytest.approx([t for t, _ in b], rel=1e-15)
+        assert len(a) == 4
+        assert [d for _, d in a] == [d for _, d in b]
+    for n, data in early.items():
+        assert (cut / "fields" / n).read_bytes() == data
+    import xml.etree.ElementTree as ET
+    from fem.pvd import datasets
+    used = set()  # no orphan: every data file belongs to a snapshot of the whole run
+    for name in ("u", "p", "maxwell_stress"):
+        for _, f in datasets(cut / "fields" / f"{name}.pvd"):
+            used |= {f, *(q.get("Source") for q in ET.parse(cut / "fields" / f).getroot().iter("Piece"))}
+    assert {p.name for p in (cut / "fields").iterdir() if p.suffix != ".pvd"} == used

@@ -74,3 +74,18 @@ def test_a_crashed_parallel_run_resumes_on_any_number_of_ranks(tmp_path):
         assert r.returncode == 0, r.stderr[-3000:]
         _, a = table(cut / "history.csv")
         assert a.shape == b.shape and np.allclose(a, b, rtol=1e-9, atol=1e-10)
+
+
+def test_under_mpi_a_held_folder_refuses_on_every_rank(tmp_path):
+    """Rank 0 takes the lock and broadcasts the outcome: a folder another run holds ends both
+    ranks with one message (rank 0's) and exit 2, before any mesh is built."""
+    import fcntl
+
+    out = tmp_path / "held"
+    out.mkdir()
+    with open(out / ".ridge.lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        r = mpirun(2, ARGS + ["--out", str(out)], timeout=120)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert r.stderr.count("ridge: error: ") == 1 and "another ridge run" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == [".ridge.lock"]

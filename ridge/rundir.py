@@ -262,6 +262,8 @@ def complete_finish(out: Path, config) -> dict:
     if sha256_text(json.dumps(summary.get("config"), sort_keys=True)) != \
             sha256_text(json.dumps(json.loads(json.dumps(config.as_dict())), sort_keys=True)):
         raise ConfigError(f"--resume: {part} belongs to another config; rerun with --force")
+    if (summary.get("fingerprint") or {}).get("code") != code_fingerprint():
+        raise ConfigError(f"--resume: {part} belongs to another code version; rerun with --force")
     for name, want in files.items():
         final, tmp = out / name, out / f"{name}.part"
         src = tmp if tmp.exists() else final

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import io
 import json
 import math
@@ -28,6 +29,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from ridge.schema import ConfigError
 
 from .options import MeshOptions
 
@@ -38,6 +41,37 @@ BUILDER_VERSION = 1
 #: physical group name -> tag written to the .msh
 GROUPS = {"top": 1, "base": 2, "ends": 3, "layer": 10}
 ALGORITHMS = {"meshadapt": 1, "delaunay": 5, "frontal": 6}
+#: optional modules the mesh code imports -> (Debian package providing it, what needs it)
+OPTIONAL = {"h5py": ("python3-h5py", "[mesh] export_xdmf = true (meshio's XDMF writer)")}
+
+
+def require(module: str) -> None:
+    """Fail loudly, in one line, when an optional module the run will use is missing (a fresh
+    machine without Debian's *recommended* packages): name it and the package that provides it."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        package, user = OPTIONAL[module]
+        raise ConfigError(f"{user} needs the Python module {module}, which is missing: install "
+                          f"the Debian package {package} (scripts/bootstrap.sh does), or set "
+                          f"[mesh] export_xdmf = false") from None
+
+
+def initialize_gmsh(gmsh, **kwargs) -> None:
+    """``gmsh.initialize`` that keeps the process's SIGTERM and SIGINT handlers: the gmsh library
+    installs its own C-level handlers (SIGTERM then killed the run with rc 143, no message, no
+    clean stop) and, when ``interruptible``, sets SIGINT to the default. Re-installing the Python
+    handlers afterwards gives the FEM the clean path of the other solvers (``ridge.cli``)."""
+    import signal
+    import threading
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    gmsh.initialize(interruptible=False, **kwargs)
+    if threading.current_thread() is not threading.main_thread():
+        return  # Python handlers can only be set from the main thread
+    for sig, handler in saved.items():
+        if handler is not None:  # None: installed outside Python, cannot be restored
+            signal.signal(sig, handler)
 
 
 def cache_path(options: MeshOptions, L: float, directory: Path | None = None) -> Path:
@@ -57,7 +91,7 @@ def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False)
     h_min, rate, h_max = options.h_min, options.rate, options.h_max
     initialized = gmsh.isInitialized()
     if not initialized:
-        gmsh.initialize(readConfigFiles=False)
+        initialize_gmsh(gmsh, readConfigFiles=False)
     try:
         gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
         gmsh.option.setNumber("General.Verbosity", 2 if verbose else 0)
@@ -154,6 +188,8 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     from fem.compat import geometry_dofmap, mesh_from_gmsh
 
     rank = comm.rank
+    if options.export_xdmf:  # every rank, before anything is built: one line, exit 2
+        require("h5py")
     path = cache_path(options, L, directory) if rank == 0 else None
     path = comm.bcast(path, root=0)
     info: dict = {"file": str(path)}
@@ -166,10 +202,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
                 info["cached"] = False
                 info.update(build_msh(options, L, path))
                 if options.export_xdmf:
-                    try:
-                        info["xdmf"] = str(export_xdmf(path))
-                    except Exception as exc:  # inspection only: never fatal
-                        info["xdmf_error"] = f"{type(exc).__name__}: {exc}"
+                    info["xdmf"] = str(export_xdmf(path))
         except Exception as exc:
             error = f"mesh generation failed: {type(exc).__name__}: {exc}"
     error = comm.bcast(error, root=0)
@@ -185,7 +218,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     if rank == 0:
         init = not gmsh.isInitialized()
         if init:
-            gmsh.initialize()
+            initialize_gmsh(gmsh)
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("layer-from-file")  # physical names are read from the file here
         gmsh.merge(str(path))

@@ -83,59 +83,146 @@ def stiffness(k):
 
 
 class ModalResponse:
-    """``A0``, ``A∞``, ``λ`` and ``R`` at the wavenumbers ``k`` for the parameters ``p``."""
+    """``A0``, ``A∞`` and the step response at the wavenumbers ``k`` for the parameters ``p`` and
+    a :class:`ridge.material.Material` (default: the Zener of ``p``).
 
-    def __init__(self, p: Parameters, k):
+    A mode answers a unit step of the load with ``û_y/f̂ = L⁻¹[1/(s g(s))]``,
+    ``g(s) = c μ(s) + k²`` (FORMULATION §8.2), evaluated
+
+    - ``zener``: one exponential, rate ``λ`` (FORMULATION §5);
+    - ``prony``: ``A∞ + Σ_j e^{s_j t}/(s_j g'(s_j))`` over the ``N`` roots of ``g``. With
+      ``a_i = 1/τ_i``, ``g(s) = c G0 + k² − Σ w_i/(s + a_i)``, ``w_i = c G_i a_i``: the secular
+      equation of the symmetric rank-one update ``diag(−a) + z zᵀ/(c G0 + k²)``,
+      ``z_i = √w_i`` (Golub, *SIAM Rev.* 15, 318 (1973), DOI 10.1137/1015032), so the roots
+      are its eigenvalues — real, one in each gap between the ``−a_i`` and one in
+      ``(−a_min, 0)`` — polished by two Newton steps on ``g``;
+    - ``power-law``, or ``talbot=True`` for any model: the inverse Laplace transform of
+      ``1/(s g(s))`` on Weideman's contour (:mod:`exact.talbot`), with the exact ``μ(s)``.
+    """
+
+    def __init__(self, p: Parameters, k, material=None, talbot_nodes: int = 24,
+                 talbot: bool = False):
+        from ridge.material import Material
+
         self.p = p
+        self.material = mat = material if material is not None else Material.zener(p.G, p.G1)
         self.k = k = np.asarray(k, dtype=float)
+        self.talbot_nodes = talbot_nodes
+        self.talbot = talbot or not mat.exact_arms
         c = stiffness(k)
         tension = k * k  # γs k², γs = 1
         self.c = c
-        self.A0 = 1.0 / (c * (p.G + p.G1) + tension)
-        self.Ainf = 1.0 / (c * p.G + tension)
-        self.rate = (p.G1 / p.eta) * (c * p.G + tension) / (c * (p.G + p.G1) + tension)
+        if mat.model == "zener":  # the paper's closed form, as it always was
+            G, G1 = mat.G_inf, mat.arms[0].G
+            self.A0 = 1.0 / (c * (G + G1) + tension)
+            self.Ainf = 1.0 / (c * G + tension)
+            self.rate = (G1 / G) * (c * G + tension) / (c * (G + G1) + tension)
+        else:
+            with np.errstate(divide="ignore"):
+                self.A0 = 1.0 / (c * mat.G0_exact + tension)   # power law: 0 (G0 = inf)
+            self.Ainf = 1.0 / (c * mat.G_inf + tension)
         self.R = R(k)
+        self._poles = None
+
+    # --- closed forms ----------------------------------------------------------------------
+    def poles(self):
+        """Roots ``s_j < 0`` of ``g`` and residues ``1/(s_j g'(s_j))``, shape ``(len(k), N)``."""
+        if self._poles is None:
+            mat, c, k2 = self.material, self.c, self.k ** 2
+            G = np.array([a.G for a in mat.arms])
+            a = 1.0 / np.array([a.tau for a in mat.arms])
+            alpha = c * mat.G0 + k2
+            w = c[:, None] * (G * a)[None, :]
+            z = np.sqrt(w / alpha[:, None])
+            M = np.einsum("ki,kj->kij", z, z)
+            M[:, np.arange(len(a)), np.arange(len(a))] -= a
+            s = np.linalg.eigvalsh(M)
+            for _ in range(2):  # Newton on g(s) = α − Σ w_i/(s + a_i)
+                d = s[:, :, None] + a[None, None, :]
+                g = alpha[:, None] - np.sum(w[:, None, :] / d, axis=2)
+                dg = np.sum(w[:, None, :] / d ** 2, axis=2)
+                s = s - g / dg
+            d = s[:, :, None] + a[None, None, :]
+            dg = np.sum(w[:, None, :] / d ** 2, axis=2)
+            self._poles = (s, 1.0 / (s * dg))
+        return self._poles
 
     def step_response(self, t):
         """``û_y / f̂`` after a unit step of the load at ``t = 0``: shape ``(len(k), len(t))``.
 
         ``t = 0`` is ``0⁺`` (``A0``); ``t = inf`` is the relaxed ``A∞``."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        with np.errstate(over="ignore"):
-            decay = np.exp(-np.outer(self.rate, np.where(np.isinf(t), 0.0, t)))
-        decay[:, np.isinf(t)] = 0.0
-        return self.Ainf[:, None] + (self.A0 - self.Ainf)[:, None] * decay
+        if self.talbot:
+            return self.laplace_response(t)
+        finite = np.where(np.isinf(t), 0.0, t)
+        if self.material.model == "zener":
+            with np.errstate(over="ignore"):
+                decay = np.exp(-np.outer(self.rate, finite))
+            decay[:, np.isinf(t)] = 0.0
+            return self.Ainf[:, None] + (self.A0 - self.Ainf)[:, None] * decay
+        s, r = self.poles()
+        out = np.empty((len(self.k), len(t)))
+        for j, tj in enumerate(finite):
+            out[:, j] = self.Ainf + (np.sum(r * np.exp(s * tj), axis=1) if np.isfinite(t[j])
+                                     else 0.0)
+        return out
+
+    def laplace_response(self, t, chunk: int = 32):
+        """The step response by numerical inversion of ``1/(s (c μ(s) + k²))`` (exact ``μ``)."""
+        from .talbot import talbot_nodes
+
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((len(self.k), len(t)))
+        out[:, t == 0] = self.A0[:, None]
+        out[:, np.isinf(t)] = self.Ainf[:, None]
+        idx = np.flatnonzero((t > 0) & np.isfinite(t))
+        c, k2 = self.c[:, None, None], (self.k ** 2)[:, None, None]
+        for lo in range(0, len(idx), chunk):
+            sel = idx[lo:lo + chunk]
+            s, w = talbot_nodes(t[sel], self.talbot_nodes)
+            mu = self.material.mu(s)[None]
+            out[:, sel] = np.real(np.sum(w[None] / (s[None] * (c * mu + k2)), axis=-1))
+        return out
 
     def recursion_response(self, grid, decay: bool = False, order: int = 2):
-        """``û_y / f̂`` under the time-discrete Zener recursion on ``grid`` (:mod:`ridge.zener`).
+        """``û_y / f̂`` under the time-discrete recursion of the arms on ``grid``
+        (:mod:`ridge.zener`; a power law's arms are its Prony fit).
 
-        Each mode obeys the recursion the FEM and BEM apply to their fields,
+        Each mode obeys the recursion the FEM and BEM apply to their fields, arm by arm,
 
-            ĥ_{n+1} = e ĥ_n + G1 (b_new (û_{n+1} − û_n) + b_old (û_n − û_{n−1})),
-            c (G û_{n+1} + ĥ_{n+1}) + k² û_{n+1} = f̂_{n+1},
+            ĥ_{i,n+1} = e_i ĥ_{i,n} + G_i (b_new,i (û_{n+1} − û_n) + b_old,i (û_n − û_{n−1})),
+            c (G∞ û_{n+1} + Σ_i ĥ_{i,n+1}) + k² û_{n+1} = f̂_{n+1},
 
         so its difference from :meth:`step_response` is the time-discretisation error alone.
         Growth starts from rest; decay (``decay=True``: load removed) from the relaxed state
-        ``û = A∞``, ``ĥ = 0``. Returns shape ``(len(k), 1 + grid.n_steps)``.
+        ``û = A∞``, ``ĥ_i = 0``. Returns shape ``(len(k), 1 + grid.n_steps)``.
         """
-        p, c, k2 = self.p, self.c, self.k ** 2
+        mat, c, k2 = self.material, self.c, self.k ** 2
+        G_inf, arms = mat.G_inf, mat.arms
         out = np.empty((len(self.k), 1 + grid.n_steps))
         force = 0.0 if decay else 1.0
         u_before = self.Ainf.copy() if decay else np.zeros_like(self.k)
-        h = np.zeros_like(self.k)
+        h = [np.zeros_like(self.k) for _ in arms]
 
-        def advance(u, u_old, h, z):
-            """Solve the step for û_{n+1}, then update ĥ."""
-            hist = z.decay * h + p.G1 * (z.b_old * (u - u_old) - z.b_new * u)
-            u_new = (force - c * hist) / (c * (p.G + p.G1 * z.b_new) + k2)
-            return u_new, hist + p.G1 * z.b_new * u_new
+        def advance(u, u_old, h, zs):
+            """Solve the step for û_{n+1}, then update every ĥ_i."""
+            part = [z.decay * hi + a.G * (z.b_old * (u - u_old) - z.b_new * u)
+                    for a, z, hi in zip(arms, zs, h)]
+            hist = part[0]
+            for extra in part[1:]:
+                hist = hist + extra
+            mu = G_inf
+            for a, z in zip(arms, zs):
+                mu = mu + a.G * z.b_new
+            u_new = (force - c * hist) / (c * mu + k2)
+            return u_new, [pi + a.G * z.b_new * u_new for a, z, pi in zip(arms, zs, part)]
 
-        u, h = advance(u_before, u_before, h, JUMP)
+        u, h = advance(u_before, u_before, h, [JUMP] * len(arms))
         out[:, 0] = u
         u_old, dt_prev = u, None
         for step in grid.steps():
-            z = zener_step(step.dt, p.tau, dt_prev, order)
-            u_new, h = advance(u, u_old, h, z)
+            zs = [zener_step(step.dt, a.tau, dt_prev, order) for a in arms]
+            u_new, h = advance(u, u_old, h, zs)
             u_old, u = u, u_new
             dt_prev = step.dt
             out[:, step.index] = u

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ridge.schema import Range, setting
+from ridge.schema import ConfigError, Range, setting
 
 __all__ = ["FourierOptions"]
 
@@ -18,6 +18,15 @@ class FourierOptions:
                              range=Range(1e-8, 1.0, open_lo=True))
     cutoff: float = setting(13.0, "k_max = cutoff/m; the load transform is exp(-cutoff²/4) there",
                             range=Range(4.0, 40.0))
-    time: str = setting("exact", "exact: the closed-form modal history; recursion: the "
-                        "time-discrete Zener recursion of the FEM/BEM on the run's time grid "
-                        "(isolates their time error)", choices=("exact", "recursion"))
+    time: str = setting("exact", "exact: the closed-form modal history (Zener, Prony) or the "
+                        "Talbot inversion of mu(s) (power law); talbot: the Talbot inversion for "
+                        "every model; recursion: the time-discrete recursion of the FEM/BEM on the "
+                        "run's time grid (isolates their time error)",
+                        choices=("exact", "talbot", "recursion"))
+    talbot_nodes: int = setting(24, "nodes of Weideman's Talbot contour (error ~ exp(-1.36 N))",
+                                range=Range(8, 64))
+
+    def __post_init__(self):
+        if self.talbot_nodes % 2:
+            raise ConfigError(f"[fourier] talbot_nodes = {self.talbot_nodes}: must be even, in "
+                              "[8, 64] (the contour's nodes come in conjugate pairs)")

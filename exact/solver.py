@@ -6,6 +6,11 @@ Surface fields of the infinitely long layer (FORMULATION §5), from ``û_y(k, t)
     u_y(x)   =  (1/π) ∫₀^∞ û_y cos kx dk          ∂u_y/∂x = −(1/π) ∫₀^∞ k û_y sin kx dk
     u_x(x)   = −(1/π) ∫₀^∞ R û_y sin kx dk        ∂u_x/∂x = −(1/π) ∫₀^∞ k R û_y cos kx dk
 
+Time (FORMULATION §8.2): each mode's step response in closed form for the Zener and Prony
+materials, by numerical inverse Laplace transform of ``1/(s (c μ(s) + k²))`` for any ``μ(s)``
+(the power law; ``[fourier] time = "talbot"`` forces it for every model), or the arms' time
+recursion (``time = "recursion"``).
+
 Every field at every time is one product of a fixed weight matrix with the modal amplitudes.
 The finite length ``L`` does not enter (it sets only the extent of the sampled profile).
 """
@@ -34,13 +39,15 @@ __all__ = ["FourierLayer", "FourierSolver", "create"]
 class FourierLayer:
     """Exact surface fields of the infinite layer for one set of parameters."""
 
-    def __init__(self, params: Parameters, options: FourierOptions | None = None, order: int = 2):
+    def __init__(self, params: Parameters, options: FourierOptions | None = None, order: int = 2,
+                 material=None):
         self.params, self.order = params, order
         self.options = options = options or FourierOptions()
         edges = panel_edges(options.k_first, options.cutoff / params.m, options.panels_per_decade)
         self.rule = PanelRule(edges, options.nodes_per_panel)
         k = self.rule.k
-        self.modes = ModalResponse(params, k)
+        self.modes = ModalResponse(params, k, material, talbot_nodes=options.talbot_nodes,
+                                   talbot=(options.time == "talbot"))
         self.load_hat = params.gamma * gaussian_hat(k, params.m)  # f̂ = Γ e^{−k²m²/4}
 
     def amplitude(self, case: Case, times=None, grid: TimeGrid | None = None) -> np.ndarray:
@@ -82,9 +89,14 @@ class FourierSolver:
     def __init__(self, config: RunConfig, x: np.ndarray, grid: TimeGrid | None):
         self.config, self.x, self.grid = config, np.asarray(x, dtype=float), grid
         opts = config.section("fourier")
-        self.layer = FourierLayer(config.params, opts, order=config.time.order)
+        self.layer = FourierLayer(config.params, opts, order=config.time.order,
+                                  material=config.material)
+        modes = self.layer.modes
         self.info = {"method": "exact Fourier solution of the infinitely long layer (Filon quadrature)",
-                     "modes": self.layer.rule.size, "time": opts.time}
+                     "modes": self.layer.rule.size, "time": opts.time,
+                     "time_method": ("recursion of the arms" if opts.time == "recursion" else
+                                     f"Talbot inversion, {opts.talbot_nodes} nodes" if modes.talbot
+                                     else "closed-form modal sum")}
 
     def state(self) -> dict:
         """Nothing to carry: every time is computed from the closed form (or the recursion)."""

@@ -19,6 +19,7 @@ the options class its solver declares in :data:`SECTION_CLASSES`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import math
 import tomllib
@@ -26,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .material import Material, MaterialSettings, check_resolvable, parse_material
 from .parameters import SECTION_OF, Case, Parameters
 from .schema import ConfigError, Range, check_value, parse_section, setting
 from .timegrid import TimeSettings
@@ -82,6 +84,14 @@ class RunConfig:
     sections: dict[str, Any] = field(default_factory=dict)
     sweep: dict[str, tuple[float, ...]] = field(default_factory=dict)
     source: str = ""
+    rheology: MaterialSettings = field(default_factory=MaterialSettings)
+
+    @functools.cached_property
+    def material(self) -> Material:
+        """The solid (:mod:`ridge.material`): ``G∞`` and its arms; a power law is fitted over
+        the run's window ``[dt_first, t_end]``."""
+        return Material.from_settings(self.params.G, self.params.G1, self.rheology,
+                                      self.time.dt_first, self.time.t_end)
 
     def section(self, name: str):
         """The parsed options of a solver section (its defaults when absent from the file)."""
@@ -103,6 +113,9 @@ class RunConfig:
         """Everything needed to rerun: the effective config, as a TOML-like dict."""
         out: dict[str, Any] = {"case": self.case.value, "solver": self.solver}
         out.update(self.params.as_sections())
+        if self.rheology.model != "zener":
+            out["material"] = {k: v for k, v in out["material"].items() if k != "G1"}
+        out["material"].update(self.rheology.as_dict())
         out["time"] = dataclasses.asdict(self.time)
         out["output"] = {k: list(v) if isinstance(v, tuple) else v
                          for k, v in dataclasses.asdict(self.output).items()}
@@ -131,7 +144,11 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     check_value("solver", solver, str, {"choices": tuple(SOLVERS), "range": None, "finite": True})
 
     values: dict[str, float] = {}
-    for section in ("material", "load", "geometry"):
+    material_table = raw.get("material", {})
+    if not isinstance(material_table, dict):
+        raise ConfigError(f"[material]: must be a table of keys, got {material_table!r}")
+    values, rheology = parse_material(material_table)
+    for section in ("load", "geometry"):
         table = raw.get(section, {})
         if not isinstance(table, dict):
             raise ConfigError(f"[{section}]: must be a table of keys, got {table!r}")
@@ -175,8 +192,11 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
             Parameters(**{**dataclasses.asdict(params), key: v})  # validates each value
         sweep[key] = tuple(float(v) for v in values_)
 
-    return RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
-                     sections=sections, sweep=sweep, source=source)
+    config = RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
+                       sections=sections, sweep=sweep, source=source, rheology=rheology)
+    if config.case is not Case.STATIC:  # builds the material (a power law: its fit) now
+        check_resolvable(config.material, time.dt_first)
+    return config
 
 
 def _parse_value(text: str) -> Any:

@@ -44,7 +44,7 @@ import scipy.linalg as sla
 from ridge.loads import line_force
 from ridge.parameters import Case, Parameters
 from ridge.timegrid import TimeGrid
-from ridge.zener import zener_step
+from ridge.zener import arms_step
 
 from .system import LayerSystem
 
@@ -74,9 +74,14 @@ def _refine(system, lu, a_lu, a, rhs, solve, stats, rtol=1e-13, maxiter=40):
 def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | None,
           method: str = "recursion", stats: dict | None = None,
           order: int = 2, state: dict | None = None,
-          start: dict | None = None) -> Iterator[tuple[float, np.ndarray]]:
+          start: dict | None = None, material=None) -> Iterator[tuple[float, np.ndarray]]:
     """Yield ``(t, v)`` — the reduced top unknowns — for ``static`` ``(inf, v)``, otherwise
     ``(0.0, v(0⁺))`` and one per step of ``grid``. ``stats`` collects factorisation counts/times.
+
+    ``material`` (:class:`ridge.material.Material`, default the Zener of ``params``): ``G∞``
+    and the arms; each arm ``i`` carries its own ``q_i`` (``𝒢 w = G∞ w + Σ q_i``), marched by
+    its own coefficients, and the matrix modulus is ``G∞ + Σ G_i b_new,i``
+    (:class:`ridge.zener.ArmsStep`). The ``history`` methods take one arm only.
 
     ``state`` (a dict, if given) holds the marching state after each yielded step — what a
     checkpoint needs; ``start`` (such a state with its ``"step"``) resumes after that step.
@@ -86,7 +91,9 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     stats.setdefault("t_factor", 0.0)
     stats.setdefault("t_solve", 0.0)
     stats.setdefault("t_history", 0.0)
-    G, G1, tau, m = params.G, params.G1, params.tau, params.m
+    material = _material(params, material)
+    G, m = material.G_inf, params.m
+    G1 = sum(a.G for a in material.arms)  # the 0⁺ jump's extra modulus (one arm: G1)
     case = Case(case)
 
     def factor(a, where):
@@ -111,7 +118,7 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     state = {} if state is None else state
     if start is not None:
         yield from _resume(system, params, case, grid, method, stats, order, state, start,
-                           factor, solve)
+                           factor, solve, material)
         return
     if case is Case.GROWTH:
         v_before = np.zeros(system.n_unknowns)
@@ -122,11 +129,11 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
     q = np.zeros_like(w)
 
     # 0+: beta = 1, nothing decayed yet.
-    lu = factor(G + G1, " (0+, modulus G + G1)")
+    lu = factor(material.G0, " (0+, modulus G + G1)")
     v = solve(lu, system.load(m, line_force(case, params.gamma, 0.0)) + G1 * w)
     w_new = B @ v
     dw0 = w_new - w
-    q = G1 * dw0
+    q = [a.G * dw0 for a in material.arms]
     w = w_new
     n_max = grid.n_steps + 1 if grid is not None else 1
     hist = None
@@ -139,7 +146,7 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
                 "bo": np.zeros(n_max + 1)}        # b_old of step k
         hist["dX"][0] = dw0 if method == "history" else v - v_before
         hist["tk"][0], hist["bn"][0] = 0.0, 1.0
-    state.update(step=0, w=w, q=q, dw=dw0, dt_prev=np.nan)
+    state.update(step=0, w=w, dw=dw0, dt_prev=np.nan, **_q_state(q))
     if hist is not None:
         state.update({k: a[:2] if k != "dX" else a[:1] for k, a in hist.items()})
     yield 0.0, v
@@ -147,10 +154,27 @@ def march(system: LayerSystem, params: Parameters, case: Case, grid: TimeGrid | 
         return
     state["v"] = v
     yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
-                      w=w, q=q, dw=dw0, dt_prev=None, hist=hist, after=0, v_prev=v)
+                      w=w, q=q, dw=dw0, dt_prev=None, hist=hist, after=0, v_prev=v,
+                      material=material)
 
 
-def _resume(system, params, case, grid, method, stats, order, state, start, factor, solve):
+def _material(params, material):
+    from ridge.material import Material
+
+    return material if material is not None else Material.zener(params.G, params.G1)
+
+
+def _q_state(q: list) -> dict:
+    """Checkpoint keys of the arms' states: ``q`` (arm 0, as for the Zener), ``q_arms`` (the
+    others, one row each)."""
+    out = {"q": q[0]}
+    if len(q) > 1:
+        out["q_arms"] = np.array(q[1:])
+    return out
+
+
+def _resume(system, params, case, grid, method, stats, order, state, start, factor, solve,
+            material):
     """Continue from a checkpointed state (see :func:`march`)."""
     k = int(start["step"])
     hist = None
@@ -161,35 +185,43 @@ def _resume(system, params, case, grid, method, stats, order, state, start, fact
         for key in hist:
             hist[key][: len(start[key])] = start[key]
     dt_prev = float(start["dt_prev"])
+    q = [np.array(start["q"])] + [np.array(r) for r in start.get("q_arms", [])]
     yield from _steps(system, params, case, grid, method, stats, order, state, factor, solve,
-                      w=np.array(start["w"]), q=np.array(start["q"]), dw=np.array(start["dw"]),
+                      w=np.array(start["w"]), q=q, dw=np.array(start["dw"]),
                       dt_prev=None if np.isnan(dt_prev) else dt_prev, hist=hist, after=k,
-                      v_prev=np.array(start["v"]))
+                      v_prev=np.array(start["v"]), material=material)
 
 
 def _steps(system, params, case, grid, method, stats, order, state, factor, solve, *, w, q, dw,
-           dt_prev, hist, after, v_prev):
+           dt_prev, hist, after, v_prev, material):
     """The steps of ``grid`` after step ``after`` (0 = the 0⁺ state)."""
-    G, G1, tau, m = params.G, params.G1, params.tau, params.m
+    G, m, arms = material.G_inf, params.m, material.arms
+    if hist is not None:
+        if len(arms) != 1:
+            raise ValueError(f"[bem] method = {method!r} marches one arm; the material has "
+                             f"{len(arms)}")
+        G1, tau = arms[0].G, arms[0].tau
     B = system.B
     if hist is not None:
         dX, tk, bn, bo = hist["dX"], hist["tk"], hist["bn"], hist["bo"]
-    lu, b_lu = None, None
+    lu, a_lu = None, None
     loads: dict[float, np.ndarray] = {}
     for step in grid.steps():
         if step.index <= after:
             continue
-        z = zener_step(step.dt, tau, dt_prev, order)
-        if z.b_new != b_lu and step.first_in_block:
+        zs = arms_step(arms, step.dt, dt_prev, order)
+        a_step = zs.modulus(G)
+        z = zs.steps[0]
+        if a_step != a_lu and step.first_in_block:
             # the block's own matrix: that of its steps after the first (step ratio 1)
-            main = zener_step(step.dt, tau, step.dt, order) if order == 2 else z
+            main = arms_step(arms, step.dt, step.dt, order) if order == 2 else zs
             if grid.blocks[step.block].n == 1:
-                main = z
-            if main.b_new != b_lu:
-                lu, b_lu = factor(G + G1 * main.b_new,
-                                  f" (step {step.index}, dt = {step.dt:g})"), main.b_new
-        elif z.b_new != b_lu:
-            lu, b_lu = factor(G + G1 * z.b_new, f" (step {step.index}, dt = {step.dt:g})"), z.b_new
+                main = zs
+            if main.modulus(G) != a_lu:
+                a_lu = main.modulus(G)
+                lu = factor(a_lu, f" (step {step.index}, dt = {step.dt:g})")
+        elif a_step != a_lu:
+            lu, a_lu = factor(a_step, f" (step {step.index}, dt = {step.dt:g})"), a_step
         force = line_force(case, params.gamma, step.t)
         if force not in loads:
             loads[force] = system.load(m, force)
@@ -204,16 +236,22 @@ def _steps(system, params, case, grid, method, stats, order, state, factor, solv
             else:  # the kernel applied to each past increment, then the lag weights
                 known = weights @ (dX[:n] @ B.T)
             stats["t_history"] += time.perf_counter() - t0
-        else:
-            known = z.decay * q + (G1 * z.b_old) * dw
-        rhs = loads[force] - known + (G1 * z.b_new) * w
-        if z.b_new == b_lu:
+        else:  # each arm: e_i q_i + G_i b_old,i Δw_n
+            parts = [zi.decay * qi + old * dw for zi, qi, old in zip(zs.steps, q, zs.old)]
+            known = parts[0]
+            for extra in parts[1:]:
+                known = known + extra
+        new = zs.new
+        new_sum = new[0]
+        for extra in new[1:]:
+            new_sum = new_sum + extra
+        rhs = loads[force] - known + new_sum * w
+        if a_step == a_lu:
             v = solve(lu, rhs)
         else:  # first step of a block at order 2: refine with the block's LU
-            v = _refine(system, lu, G + G1 * b_lu, G + G1 * z.b_new, rhs, solve, stats)
+            v = _refine(system, lu, a_lu, a_step, rhs, solve, stats)
             if v is None:
-                lu, b_lu = factor(G + G1 * z.b_new, f" (step {step.index}, dt = {step.dt:g})"), \
-                    z.b_new
+                lu, a_lu = factor(a_step, f" (step {step.index}, dt = {step.dt:g})"), a_step
                 v = solve(lu, rhs)
         w_new = B @ v
         dw = w_new - w
@@ -222,11 +260,11 @@ def _steps(system, params, case, grid, method, stats, order, state, factor, solv
         elif method == "history-kernel":
             dX[step.index] = v - v_prev
         else:
-            q = known + (G1 * z.b_new) * dw
+            q = [part + n_i * dw for part, n_i in zip(parts, new)]
         w = w_new
         v_prev = v
         dt_prev = step.dt
-        state.update(step=step.index, w=w, q=q, dw=dw, dt_prev=dt_prev, v=v)
+        state.update(step=step.index, w=w, dw=dw, dt_prev=dt_prev, v=v, **_q_state(q))
         if hist is not None:
             n = step.index
             state.update(dX=dX[: n + 1], tk=tk[: n + 2], bn=bn[: n + 2], bo=bo[: n + 2])

@@ -102,6 +102,11 @@ class BemSolver:
         self.opts = opts = config.section("bem")
         p = config.params
         check_layout(opts, p.m, p.L)   # ConfigError: one line, exit 2
+        if opts.method != "recursion" and len(config.material.arms) != 1:
+            from ridge.schema import ConfigError
+            raise ConfigError(f"[bem] method = {opts.method!r}: marches a one-arm material; "
+                              f"model = {config.material.model!r} has "
+                              f"{len(config.material.arms)} arms (use method = \"recursion\")")
         t0 = time.perf_counter()
         self.nodes = top_nodes(p.L, opts.top, opts.min_spacing)
         layout = (f"ends = {opts.ends}, base = {opts.base}, top = {opts.top}, min_spacing = "
@@ -132,6 +137,7 @@ class BemSolver:
             "symmetry": opts.symmetry,
             "method": opts.method,
             "zener_order": config.time.order,
+            "arms": len(config.material.arms),
             "interpolation": "not-a-knot cubic spline through the top markers and corners",
             "fields": "none: a boundary method has no volume fields (fields_dir ignored)",
             "t_assembly_s": time.perf_counter() - t0,
@@ -149,7 +155,8 @@ class BemSolver:
         t_start = time.perf_counter()
         self._state = {}
         gen = march(self.system, cfg.params, cfg.case, self.grid, self.opts.method, stats,
-                    order=cfg.time.order, state=self._state, start=start)
+                    order=cfg.time.order, state=self._state, start=start,
+                    material=cfg.material)
         times = [math.inf] if self.grid is None else self.grid.times
         index = 0 if start is None else int(start["step"]) + 1
         while True:

@@ -44,6 +44,14 @@ to ``rtol = 1e−12``; measured 18 % faster than a second factorisation per bloc
 equal to 1.5e−10 relative), or by its own factorisation (``"factorise"``). ``0⁺`` is the limit ``Δt → 0``
 (``e = b_new = 1``, :data:`ridge.zener.JUMP`): ``μ = G + G1``.
 
+Several arms (a Prony material, FORMULATION §8.2; a power law through its Prony fit,
+:mod:`ridge.material`): one history vector ``w_i`` per arm (``h_i = ε(w_i)``), each marched
+with its own ``τ_i`` (:func:`ridge.zener.arms_step`); the matrix modulus is
+``μ = G∞ + Σ_i G_i b_new,i`` and the history load ``K Σ_i (e_i w_i,n − G_i b_new,i u_n +
+G_i b_old,i (u_n − u_{n−1}))``: still one SpMV per step, and each extra arm adds two vector
+updates (its term of the sum, and its own fused ``axpbypcz`` update) — no extra
+factorisation, no extra assembly.
+
 Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``u = w = 0``),
 ``Γ = γ`` for ``t ≥ 0⁺``. ``decay`` starts from the relaxed static state (``u = u_s``,
 ``w = 0``: the Maxwell arm has relaxed under the constant load) and ``Γ = 0`` for ``t ≥ 0⁺``;
@@ -72,7 +80,7 @@ from ridge.observables import Profile
 from ridge.parameters import Case
 from ridge.solvers import SolverError
 from ridge.timegrid import TimeGrid
-from ridge.zener import JUMP, zener_step
+from ridge.zener import arms_jump, arms_step
 
 from . import compat
 from .compat import petsc_vec
@@ -115,6 +123,7 @@ class FemSolver:
                            "history_storage": "displacement-space vector w, h = eps(w) (= DG1)",
                            "warnings": list(mesh_warnings), "timings": {}}
         self.info["mpi_ranks"] = self.comm.size
+        self.info["arms"] = len(config.material.arms)
         self._setup()
         self.info["timings"]["setup"] = time.perf_counter() - t_start
 
@@ -337,17 +346,20 @@ class FemSolver:
         mesh partitioner is not deterministic across runs) or another number of ranks."""
         if self._march is None:
             raise RuntimeError("state(): no step has been taken")
-        u, w, du, dt_prev = self._march
+        u, ws, du, dt_prev = self._march
         keys, local = self._dof_keys()
         imap = self.W.dofmap.index_map
         owned = local < imap.size_local * self.W.dofmap.index_map_bs  # ghosts may be stale
-        values = np.column_stack([f.x.array[local[owned]] for f in (u, w, du)])
+        values = np.column_stack([f.x.array[local[owned]] for f in (u, ws[0], du, *ws[1:])])
         all_keys = np.concatenate(self.comm.allgather(keys[owned]))
         all_values = np.concatenate(self.comm.allgather(values))
         order = np.lexsort(all_keys.T[::-1])
         all_keys, all_values = all_keys[order], all_values[order]
-        return {"dof_keys": all_keys, "u": all_values[:, 0], "w": all_values[:, 1],
-                "du": all_values[:, 2], "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
+        out = {"dof_keys": all_keys, "u": all_values[:, 0], "w": all_values[:, 1],
+               "du": all_values[:, 2], "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
+        for i in range(1, len(ws)):  # the other arms' histories (a Prony material)
+            out[f"w_{i}"] = all_values[:, 2 + i]
+        return out
 
     def _dof_keys(self):
         """``(sub-space id, x, y)`` of every local DOF of ``W`` (owned and ghost), rounded to
@@ -370,7 +382,8 @@ class FemSolver:
             rows = np.array([table[tuple(k)] for k in keys])
         except KeyError as exc:
             raise SolverError(f"checkpoint does not match this mesh (DOF at {exc} missing)") from None
-        for f, name in zip(functions, ("u", "w", "du")):
+        names = ("u", "w", "du") + tuple(f"w_{i}" for i in range(1, len(functions) - 2))
+        for f, name in zip(functions, names):
             f.x.array[local] = np.asarray(start[name])[rows]  # owned and ghost: all consistent
 
     def _release_iteration(self):
@@ -384,7 +397,9 @@ class FemSolver:
         from dolfinx import fem
 
         p = self.params
-        G, G1, tau = p.G, p.G1, p.tau
+        material = self.config.material
+        arms = material.arms
+        G = material.G_inf
         W = self.W
         rhs = self.F1.duplicate()
         t_run = time.perf_counter()
@@ -402,7 +417,9 @@ class FemSolver:
 
         self._Kh = self.F1.duplicate()
         u_prev, u_new = fem.Function(W), fem.Function(W)
-        w = fem.Function(W)  # Maxwell-arm history: h = ε(w)   (its pressure part is unused)
+        # Maxwell-arm histories h_i = ε(w_i), one per arm (their pressure parts are unused)
+        ws = [fem.Function(W) for _ in arms]
+        w = ws[0]
         hist = self.F1.duplicate()
 
         if self.case is Case.STATIC:
@@ -419,33 +436,39 @@ class FemSolver:
             return
 
         du_prev = fem.Function(W)  # u_n − u_{n−1} (the order-2 recursion's memory)
+        du_new = fem.Function(W) if len(arms) > 1 else None  # u_{n+1} − u_n (other arms)
         dt_prev = None  # the step after 0⁺ has no smooth predecessor: order 1
-        first_mu = G if self.case is Case.DECAY else G + G1 * JUMP.b_new
+        jump = arms_jump(arms)
+        G1 = sum(a.G for a in arms)  # Σ G_i: the 0⁺ jump's extra modulus (one arm: G1)
+        first_mu = G if self.case is Case.DECAY else jump.modulus(G)
         if start is None:
             if self.case is Case.DECAY:  # the relaxed state under the load: μ = G, h = 0
                 self._factorise(G, 0, -0.0)
                 set_rhs(p.gamma)
                 self._solve(rhs, u_prev, 0, -0.0)
 
-            # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + G1; history e w − G1 u_prev = −G1 u_prev
-            self._factorise(G + G1 * JUMP.b_new, 0, 0.0)
+            # 0⁺: Δt → 0, e = b_new = 1 (JUMP), μ = G + Σ G_i; history Σ w_i − Σ G_i u_prev
+            self._factorise(jump.modulus(G), 0, 0.0)
             petsc_vec(w).copy(hist)
             hist.axpby(-G1, 1.0, petsc_vec(u_prev))
+            for wi in ws[1:]:
+                hist.axpy(1.0, petsc_vec(wi))
             set_rhs(line_force(self.case, p.gamma, 0.0), hist)
             self._solve(rhs, u_new, 0, 0.0)
-            petsc_vec(w).axpy(G1, petsc_vec(u_new))
-            petsc_vec(w).axpy(-G1, petsc_vec(u_prev))
-            w.x.scatter_forward()
+            for a, wi in zip(arms, ws):
+                petsc_vec(wi).axpy(a.G, petsc_vec(u_new))
+                petsc_vec(wi).axpy(-a.G, petsc_vec(u_prev))
+                wi.x.scatter_forward()
             u_prev, u_new = u_new, u_prev
-            self._march = (u_prev, w, du_prev, dt_prev)
+            self._march = (u_prev, ws, du_prev, dt_prev)
             prof = self._profile(u_prev, 0, 0.0)
             if writer and 0.0 in snapshots:
-                writer.write(u_prev, w, 0.0)
+                writer.write(u_prev, ws, 0.0)
             yield 0.0, prof
             done = 0
         else:
             done = int(start["step"])
-            self._restore(start, (u_prev, w, du_prev))
+            self._restore(start, (u_prev, w, du_prev, *ws[1:]))
             dt_prev = float(np.asarray(start["dt_prev"]).ravel()[0]) or None
             # MUMPS analyses the first matrix it factorises and reuses that analysis: analyse
             # the same matrix as the uninterrupted run did, so every later factor is the same
@@ -459,49 +482,60 @@ class FemSolver:
         for step in self.grid.steps():
             if step.index <= done:
                 continue
-            z = zener_step(step.dt, tau, dt_prev, order)
-            mu = G + G1 * z.b_new
+            zs = arms_step(arms, step.dt, dt_prev, order)
+            z = zs.steps[0]
+            new, old = zs.new, zs.old  # G_i b_new,i and G_i b_old,i
+            mu = zs.modulus(G)
             iterated = False
             if mu != self._mu:
                 # the rest of the block (step ratio 1) fixes the factorised matrix; a first
                 # step with another μ is then solved by GMRES on that factorisation
-                mu_rest = G + G1 * zener_step(step.dt, tau, step.dt, order).b_new
+                mu_rest = arms_step(arms, step.dt, step.dt, order).modulus(G)
                 if iterate and self.grid.blocks[step.block].n > 1 and mu_rest != mu:
                     if mu_rest != self._mu:
                         self._factorise(mu_rest, step.index, step.t)
                     iterated = True
                 else:
                     self._factorise(mu, step.index, step.t)
-            # history e w_n − G1 b_new u_n + G1 b_old (u_n − u_{n−1})
+            # history Σ_i [e_i w_i,n − G_i b_new,i u_n + G_i b_old,i (u_n − u_{n−1})]:
+            # one vector update per extra arm, one SpMV (K hist) for all of them
             t_h = time.perf_counter()
             petsc_vec(w).copy(hist)
-            hist.axpby(-G1 * z.b_new, z.decay, petsc_vec(u_prev))
-            if z.b_old != 0.0:
-                hist.axpy(G1 * z.b_old, petsc_vec(du_prev))
+            hist.axpby(-sum(new), z.decay, petsc_vec(u_prev))
+            for zi, wi in zip(zs.steps[1:], ws[1:]):
+                hist.axpy(zi.decay, petsc_vec(wi))
+            if any(o != 0.0 for o in old):
+                hist.axpy(sum(old), petsc_vec(du_prev))
             set_rhs(line_force(self.case, p.gamma, step.t), hist)
             T["rhs"] += time.perf_counter() - t_h
             if iterated:
                 self._solve_iterated(mu, rhs, u_new, step.index, step.t)
             else:
                 self._solve(rhs, u_new, step.index, step.t)
-            # w_{n+1} = e w_n + G1 [b_new (u_{n+1} − u_n) + b_old (u_n − u_{n−1})]
+            # w_i,n+1 = e_i w_i,n + G_i [b_new,i (u_{n+1} − u_n) + b_old,i (u_n − u_{n−1})]
             t_h = time.perf_counter()
+            if du_new is not None:  # the other arms: one fused update each (PETSc axpbypcz)
+                petsc_vec(u_new).copy(petsc_vec(du_new))
+                petsc_vec(du_new).axpy(-1.0, petsc_vec(u_prev))
+                for zi, n_i, o_i, wi in zip(zs.steps[1:], new[1:], old[1:], ws[1:]):
+                    petsc_vec(wi).axpbypcz(n_i, o_i, zi.decay, petsc_vec(du_new), petsc_vec(du_prev))
             petsc_vec(w).scale(z.decay)
             if z.b_old != 0.0:
-                petsc_vec(w).axpy(G1 * z.b_old, petsc_vec(du_prev))
+                petsc_vec(w).axpy(old[0], petsc_vec(du_prev))
             petsc_vec(u_new).copy(petsc_vec(du_prev))
             petsc_vec(du_prev).axpy(-1.0, petsc_vec(u_prev))
-            petsc_vec(w).axpy(G1 * z.b_new, petsc_vec(du_prev))
+            petsc_vec(w).axpy(new[0], petsc_vec(du_prev))
             T["internal_variable"] += time.perf_counter() - t_h
             u_prev, u_new = u_new, u_prev
             dt_prev = step.dt
             self.solution = u_prev
-            self._march = (u_prev, w, du_prev, dt_prev)
+            self._march = (u_prev, ws, du_prev, dt_prev)
             prof = self._profile(u_prev, step.index, step.t)
             if writer and any(abs(step.t - s) <= 1e-9 * max(1.0, s) for s in snapshots):
                 t_h = time.perf_counter()
-                w.x.scatter_forward()
-                writer.write(u_prev, w, step.t)
+                for wi in ws:
+                    wi.x.scatter_forward()
+                writer.write(u_prev, ws, step.t)
                 T["fields_output"] += time.perf_counter() - t_h
             self.info["timings"]["run"] = time.perf_counter() - t_run
             yield step.t, prof
@@ -557,8 +591,10 @@ class _FieldWriter:
         self.p.x.array[:] = state.x.array[self._Q_to_W]
         self.files["u"].write(t)
         self.files["p"].write(t)
-        if w is not None:
-            self._wu.x.array[:] = w.x.array[self._V_to_W]
+        if w is not None:  # the arms' total stress 2 Σ h_i = 2 ε(Σ w_i)
+            self._wu.x.array[:] = w[0].x.array[self._V_to_W]
+            for wi in w[1:]:
+                self._wu.x.array[:] += wi.x.array[self._V_to_W]
             self.h2.interpolate(self._expr)
             self.files["h"].write(t)
         self.times.append(t)

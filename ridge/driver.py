@@ -251,6 +251,7 @@ def run_single(config: RunConfig, out: Path, force: bool = False, progress: bool
         "case": config.case.value,
         "solver": config.solver,
         "parameters": {k: getattr(config.params, k) for k in ("G", "G1", "gamma", "m", "L")},
+        "material": config.material.summary(),  # ridge.material: model, arms, a fit's error
         "config": config.as_dict(),
         "source": config.source,
         "versions": software_versions(),

@@ -28,6 +28,11 @@ solver needs one factorisation per distinct ``(Δ, r)`` — two per block of con
 first step, where ``r ≠ 1``, and the rest).
 
 The ``0⁺`` jump is the limit ``Δ → 0``: ``e = 1``, ``b_new = 1``, ``b_old = 0``.
+
+**Several arms** (a Prony material, FORMULATION §8.2, :mod:`ridge.material`): each arm ``i``
+has its own ``h_i`` and the coefficients of its own ``τ_i``; the unknown sees the modulus
+``G∞ + Σ_i G_i b_new,i`` (:class:`ArmsStep`), and the known history load is the sum of the
+arms' ``e_i h_i − G_i b_new,i ε_n + G_i b_old,i (ε_n − ε_{n−1})``.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ZenerStep", "zener_step", "JUMP"]
+__all__ = ["ZenerStep", "zener_step", "JUMP", "ArmsStep", "arms_step", "arms_jump"]
 
 
 @dataclass(frozen=True)
@@ -74,3 +79,40 @@ def zener_step(dt: float, tau: float, dt_prev: float | None = None, order: int =
     I1 = beta - 2.0 * _J(rho)
     r = dt / dt_prev
     return ZenerStep(decay, beta + I1 * r / (1.0 + r), -I1 * r * r / (1.0 + r))
+
+
+@dataclass(frozen=True)
+class ArmsStep:
+    """One step of every arm: ``steps[i]`` for arm ``i`` of modulus ``moduli[i]``."""
+
+    steps: tuple[ZenerStep, ...]
+    moduli: tuple[float, ...]
+
+    def modulus(self, G_inf: float) -> float:
+        """``G∞ + Σ G_i b_new,i``: the modulus of the step's matrix (summed in arm order, so
+        one arm gives exactly ``G + G1 b_new``)."""
+        mu = G_inf
+        for G, z in zip(self.moduli, self.steps):
+            mu = mu + G * z.b_new
+        return mu
+
+    @property
+    def new(self) -> tuple[float, ...]:
+        """``G_i b_new,i``."""
+        return tuple(G * z.b_new for G, z in zip(self.moduli, self.steps))
+
+    @property
+    def old(self) -> tuple[float, ...]:
+        """``G_i b_old,i``."""
+        return tuple(G * z.b_old for G, z in zip(self.moduli, self.steps))
+
+
+def arms_step(arms, dt: float, dt_prev: float | None = None, order: int = 2) -> ArmsStep:
+    """:func:`zener_step` for each arm (objects with ``G`` and ``tau``) of a material."""
+    return ArmsStep(tuple(zener_step(dt, a.tau, dt_prev, order) for a in arms),
+                    tuple(a.G for a in arms))
+
+
+def arms_jump(arms) -> ArmsStep:
+    """The ``0⁺`` step of every arm (:data:`JUMP`)."""
+    return ArmsStep(tuple(JUMP for _ in arms), tuple(a.G for a in arms))

@@ -48,9 +48,10 @@ Several arms (a Prony material, FORMULATION §8.2; a power law through its Prony
 :mod:`ridge.material`): one history vector ``w_i`` per arm (``h_i = ε(w_i)``), each marched
 with its own ``τ_i`` (:func:`ridge.zener.arms_step`); the matrix modulus is
 ``μ = G∞ + Σ_i G_i b_new,i`` and the history load ``K Σ_i (e_i w_i,n − G_i b_new,i u_n +
-G_i b_old,i (u_n − u_{n−1}))``: still one SpMV per step, and each extra arm adds two vector
-updates (its term of the sum, and its own fused ``axpbypcz`` update) — no extra
-factorisation, no extra assembly.
+G_i b_old,i (u_n − u_{n−1}))``: still one SpMV per step; each extra arm adds vector updates
+only — one ``axpy`` into the history sum and its own ``w_i ← e_i w_i + G_i b_new,i Δu_{n+1}``
+(``axpby``; plus one ``axpy`` for the ``b_old`` term under ``order = 2``) — no SpMV, no
+factorisation, no assembly.
 
 Cases: ``static`` solves ``μ = G``, no history. ``growth`` starts from rest (``u = w = 0``),
 ``Γ = γ`` for ``t ≥ 0⁺``. ``decay`` starts from the relaxed static state (``u = u_s``,
@@ -203,6 +204,23 @@ class FemSolver:
         self.sampler = TopSampler(W, facet_tags, groups["top"], self.x, self.options.slope)
         T["sampler"] = time.perf_counter() - t0
 
+        self._workspace = self.options.mumps_workspace_percent
+        self._ksp_iter = None
+        self._make_direct_solver()
+        self._mu = None
+        self._march = None
+        self.info["factorisations"] = 0
+        self.info["solves"] = 0
+        T["factorise"] = 0.0
+        T["solve"] = 0.0
+        T["sample"] = 0.0
+
+    # --- linear algebra ---------------------------------------------------------------------
+    def _make_direct_solver(self):
+        """The MUMPS direct solver (``self.ksp``) for ``self.A``; its analysis is done at its
+        first factorisation."""
+        from petsc4py import PETSc
+
         ksp = PETSc.KSP().create(self.comm)
         ksp.setType("preonly")
         pc = ksp.getPC()
@@ -216,7 +234,7 @@ class FemSolver:
         pc.setFactorSolverType("mumps")
         ksp.setOperators(self.A)
         # MUMPS controls reach the factor only through the options database
-        prefix = f"ridge_fem_{id(self)}_"
+        prefix = f"ridge_fem_{id(self)}_{self._workspace}_"
         ksp.setOptionsPrefix(prefix)
         if self.options.mumps_ordering != "auto":
             orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
@@ -224,34 +242,37 @@ class FemSolver:
         # ICNTL(14): extra work space over the analysis' estimate. The analysis is done once,
         # for the first matrix; LDLᵀ pivoting of later ones (μ from G + G1 down to G) can need
         # more: MUMPS failed with INFOG(1) = −9 at G = 0.01 with its default 20 %.
-        PETSc.Options()[f"{prefix}mat_mumps_icntl_14"] = self.options.mumps_workspace_percent
+        PETSc.Options()[f"{prefix}mat_mumps_icntl_14"] = self._workspace
         ksp.setFromOptions()
         self.ksp = ksp
         self._pc = pc
-        self._mu = None
-        self._ksp_iter = None
-        self._march = None
-        self.info["factorisations"] = 0
-        self.info["solves"] = 0
-        T["factorise"] = 0.0
-        T["solve"] = 0.0
-        T["sample"] = 0.0
+        if self._ksp_iter is not None:  # the iterated block starts precondition with it
+            self._ksp_iter.getPC().getPythonContext().direct = ksp
 
-    # --- linear algebra ---------------------------------------------------------------------
     def _factorise(self, mu: float, step: int, t: float):
         """``A = μ K + B + S`` on the fixed pattern, then a MUMPS numeric factorisation."""
         from petsc4py import PETSc
 
         t0 = time.perf_counter()
         same = PETSc.Mat.Structure.SAME_NONZERO_PATTERN
-        self.A_base.copy(self.A, structure=same)
-        self.A.axpy(mu, self.K, structure=same)
-        try:
-            self.ksp.setOperators(self.A)
-            self.ksp.setUp()
-        except PETSc.Error as exc:
-            raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}; {exc})",
-                              step, t) from None
+        for attempt in range(4):
+            self.A_base.copy(self.A, structure=same)
+            self.A.axpy(mu, self.K, structure=same)
+            try:
+                self.ksp.setOperators(self.A)
+                self.ksp.setUp()
+            except PETSc.Error as exc:
+                raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}; {exc})",
+                                  step, t) from None
+            # INFOG(1) = −9: the work space of the first analysis is too small for this
+            # matrix's pivoting (a material whose modulus spans decades, e.g. a power law's
+            # fit from G(0⁺) ~ 1e4 G∞ down to G∞): a new solver with ICNTL(14) fourfold
+            if attempt == 3 or self._pc.getFactorMatrix().getMumpsInfog(1) != -9:
+                break
+            self._workspace *= 4
+            self.ksp.destroy()
+            self._make_direct_solver()
+            self.info["mumps_workspace_percent"] = self._workspace
         self._mu = mu
         self.info["factorisations"] += 1
         self.info["timings"]["factorise"] += time.perf_counter() - t0
@@ -514,11 +535,13 @@ class FemSolver:
                 self._solve(rhs, u_new, step.index, step.t)
             # w_i,n+1 = e_i w_i,n + G_i [b_new,i (u_{n+1} − u_n) + b_old,i (u_n − u_{n−1})]
             t_h = time.perf_counter()
-            if du_new is not None:  # the other arms: one fused update each (PETSc axpbypcz)
+            if du_new is not None:  # the other arms: w_i ← e_i w_i + G_i b_new,i Δu (+ b_old)
                 petsc_vec(u_new).copy(petsc_vec(du_new))
                 petsc_vec(du_new).axpy(-1.0, petsc_vec(u_prev))
                 for zi, n_i, o_i, wi in zip(zs.steps[1:], new[1:], old[1:], ws[1:]):
-                    petsc_vec(wi).axpbypcz(n_i, o_i, zi.decay, petsc_vec(du_new), petsc_vec(du_prev))
+                    petsc_vec(wi).axpby(n_i, zi.decay, petsc_vec(du_new))
+                    if o_i != 0.0:
+                        petsc_vec(wi).axpy(o_i, petsc_vec(du_prev))
             petsc_vec(w).scale(z.decay)
             if z.b_old != 0.0:
                 petsc_vec(w).axpy(old[0], petsc_vec(du_prev))

@@ -221,3 +221,24 @@ def test_bem_time_order_two_for_a_prony_material():
     errs = np.abs(np.array([height(dt) for dt in dts]) - ref)
     observed = np.polyfit(np.log(dts[1:]), np.log(errs[1:]), 1)[0]
     assert observed > 1.9
+
+
+@pytest.mark.parametrize("solver", [
+    ["--set", "solver=bem"],
+    pytest.param(["--set", "solver=fem", "--set", "output.fields=false"], marks=pytest.mark.fem),
+], ids=["bem", "fem"])
+def test_checkpoint_keeps_every_arm(tmp_path, monkeypatch, solver):
+    """A two-arm run crashed at step 130 and resumed from its checkpoint (step 120) ends with
+    the files of the uninterrupted run, byte for byte: every arm's history is in the state."""
+    cfg = str(ROOT / "configs" / "prony_growth.toml")
+    args = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
+            "--set", "output.checkpoint_every=40", "--quiet", *solver]
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", cfg, "--out", str(ref), *args]) == 0
+    monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:130")
+    with pytest.raises(RuntimeError, match="injected fault"):
+        main(["run", cfg, "--out", str(cut), *args])
+    monkeypatch.delenv("RIDGE_INJECT_FAULT")
+    assert main(["run", cfg, "--out", str(cut), *args, "--resume"]) == 0
+    for name in ("history.csv", "profiles.csv"):
+        assert (cut / name).read_text() == (ref / name).read_text()

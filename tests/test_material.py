@@ -14,6 +14,7 @@ Tolerances and where they come from:
   tests/test_exact.py (dolfiny's expected − 0.1).
 """
 
+import json
 import math
 from pathlib import Path
 
@@ -228,17 +229,19 @@ def test_bem_time_order_two_for_a_prony_material():
     pytest.param(["--set", "solver=fem", "--set", "output.fields=false"], marks=pytest.mark.fem),
 ], ids=["bem", "fem"])
 def test_checkpoint_keeps_every_arm(tmp_path, monkeypatch, solver):
-    """A two-arm run crashed at step 130 and resumed from its checkpoint (step 120) ends with
+    """A two-arm run crashed at step 70 and resumed from its checkpoint (step 60) ends with
     the files of the uninterrupted run, byte for byte: every arm's history is in the state."""
     cfg = str(ROOT / "configs" / "prony_growth.toml")
     args = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
-            "--set", "output.checkpoint_every=40", "--quiet", *solver]
+            "--set", "time.steps_per_block=8", "--set", "output.checkpoint_every=20",
+            "--quiet", *solver]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", cfg, "--out", str(ref), *args]) == 0
-    monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:130")
+    monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:70")
     with pytest.raises(RuntimeError, match="injected fault"):
         main(["run", cfg, "--out", str(cut), *args])
     monkeypatch.delenv("RIDGE_INJECT_FAULT")
     assert main(["run", cfg, "--out", str(cut), *args, "--resume"]) == 0
+    assert json.loads((cut / "summary.json").read_text())["resumed_from_step"] == 60
     for name in ("history.csv", "profiles.csv"):
         assert (cut / name).read_text() == (ref / name).read_text()

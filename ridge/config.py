@@ -19,6 +19,7 @@ the options class its solver declares in :data:`SECTION_CLASSES`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import itertools
 import math
@@ -27,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .material import Material, MaterialSettings, check_resolvable, parse_material
 from .parameters import SECTION_OF, Case, Parameters
 from .schema import ConfigError, Range, check_value, clip, parse_section, setting, shown
 from .timegrid import TimeSettings
@@ -86,6 +88,14 @@ class RunConfig:
     sections: dict[str, Any] = field(default_factory=dict)
     sweep: dict[str, tuple[float, ...]] = field(default_factory=dict)
     source: str = ""
+    rheology: MaterialSettings = field(default_factory=MaterialSettings)
+
+    @functools.cached_property
+    def material(self) -> Material:
+        """The solid (:mod:`ridge.material`): ``G∞`` and its arms; a power law is fitted over
+        the run's window ``[dt_first, t_end]``."""
+        return Material.from_settings(self.params.G, self.params.G1, self.rheology,
+                                      self.time.dt_first, self.time.t_end)
 
     def section(self, name: str):
         """The parsed options of a solver section (its defaults when absent from the file)."""
@@ -107,6 +117,9 @@ class RunConfig:
         """Everything needed to rerun: the effective config, as a TOML-like dict."""
         out: dict[str, Any] = {"case": self.case.value, "solver": self.solver}
         out.update(self.params.as_sections())
+        if self.rheology.model != "zener":
+            out["material"] = {k: v for k, v in out["material"].items() if k != "G1"}
+        out["material"].update(self.rheology.as_dict())
         out["time"] = dataclasses.asdict(self.time)
         out["output"] = {k: list(v) if isinstance(v, tuple) else v
                          for k, v in dataclasses.asdict(self.output).items()}
@@ -135,7 +148,11 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     check_value("solver", solver, str, {"choices": tuple(SOLVERS), "range": None, "finite": True})
 
     values: dict[str, float] = {}
-    for section in ("material", "load", "geometry"):
+    material_table = raw.get("material", {})
+    if not isinstance(material_table, dict):
+        raise ConfigError(f"[material]: must be a table of keys, got {shown(material_table)}")
+    values, rheology = parse_material(material_table)
+    for section in ("load", "geometry"):
         table = raw.get(section, {})
         if not isinstance(table, dict):
             raise ConfigError(f"[{section}]: must be a table of keys, got {shown(table)}")
@@ -180,8 +197,11 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
             where = ", ".join(f"{k} = {v!r}" for k, v in point.items())
             raise ConfigError(f"[sweep] point {where}: {exc}") from None
 
-    return RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
-                     sections=sections, sweep=sweep, source=source)
+    config = RunConfig(case=Case(case), solver=solver, params=params, time=time, output=output,
+                       sections=sections, sweep=sweep, source=source, rheology=rheology)
+    if config.case is not Case.STATIC:  # builds the material (a power law: its fit) now
+        check_resolvable(config.material, time.dt_first)
+    return config
 
 
 #: deepest nesting of tables and arrays a file or a ``--set`` value may have: a config needs 3
@@ -257,7 +277,6 @@ def _cross_check(case: Case, params: Parameters, time: TimeSettings,
             if s > time.t_end:
                 raise ConfigError(f"[output] snapshots contains {s:g}: must be in [0, t_end] = "
                                   f"[0, {time.t_end:g}]")
-
 
 
 def _parse_value(text: str) -> Any:

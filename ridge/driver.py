@@ -61,7 +61,7 @@ def prepare_out_dir(out: Path, force: bool) -> None:
         if not force:
             raise ConfigError(f"--out {out}: folder exists and is not empty; pass --force to "
                               "overwrite it")
-        bad = rundir._foreign(out)
+        bad = rundir.foreign(out)
         if bad is not None:
             raise ConfigError(f"--out {out}: --force removes only ridge's run files, and {bad} is "
                               "not one; move it away or choose another folder")

@@ -37,7 +37,7 @@ from pathlib import Path
 from . import mpi
 from .schema import ConfigError
 
-__all__ = ["LOCK", "RUN_FILES", "FINISH_STAGES", "InjectedKill", "locked", "clear",
+__all__ = ["LOCK", "RUN_FILES", "FINISH_STAGES", "InjectedKill", "locked", "clear", "foreign",
            "is_empty", "code_fingerprint", "fingerprint", "sha256_text", "finish",
            "complete_finish", "disk_full"]
 
@@ -148,7 +148,7 @@ def _remove_if_only_lock(out: Path, created: Path, fd: int | None = None) -> Non
 
 # --- what --force clears ----------------------------------------------------------------------
 
-def _foreign(out: Path, top: bool = True) -> Path | None:
+def foreign(out: Path, top: bool = True) -> Path | None:
     """The first entry of ``out`` that ridge did not write (None: all of them are ridge's)."""
     for p in sorted(out.iterdir()):
         if p.is_file() and not p.is_symlink() and (p.name in RUN_FILES or _TEMP.match(p.name)):
@@ -161,7 +161,7 @@ def _foreign(out: Path, top: bool = True) -> Path | None:
                 continue
             return bad
         if top and p.is_dir() and not p.is_symlink() and _POINT.match(p.name):
-            bad = _foreign(p, top=False)
+            bad = foreign(p, top=False)
             if bad is None:
                 continue
             return bad
@@ -178,7 +178,7 @@ def clear(out: Path) -> None:
     """``--force``: remove ridge's run files from ``out``; refuse if anything else is there."""
     if not mpi.is_root():
         return
-    bad = _foreign(out)
+    bad = foreign(out)
     if bad is not None:
         raise ConfigError(f"--out {out}: --force removes only ridge's run files, and {bad} is not "
                           "one; move it away or choose another folder")

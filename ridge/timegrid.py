@@ -85,9 +85,8 @@ class TimeGrid:
                                   f"[0, {t_end:g}]")
         eps = 1e-12 * t_end
         raw: list[Block] = []
-        t, b = 0.0, 0
+        t, dt = 0.0, settings.dt_first
         while t < t_end - eps:
-            dt = min(settings.dt_first * settings.block_growth ** b, settings.dt_max)
             end = min(t + settings.steps_per_block * dt, t_end)
             if t_end - end < 1e-6 * dt:  # do not leave a sliver before t_end
                 end = t_end
@@ -96,7 +95,8 @@ class TimeGrid:
                 n = max(1, math.ceil((c - t) / dt - 1e-9))
                 raw.append(Block(t0=t, dt=(c - t) / n, n=n))
                 t = c
-            b += 1
+            # grow by multiplication, capped: ``growth ** b`` overflows past ~1000 blocks
+            dt = min(dt * settings.block_growth, settings.dt_max)
         # Merge neighbours of equal step: one factorisation serves both.
         merged: list[Block] = []
         for blk in raw:

@@ -1,5 +1,7 @@
 """The time grid: 0⁺, blocks of constant step, snapshots hit exactly."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -51,3 +53,18 @@ def test_bad_settings_name_the_key(kw, key):
 def test_snapshot_past_the_end_is_refused():
     with pytest.raises(ConfigError, match="snapshots"):
         TimeGrid.build(TimeSettings(t_end=1.0), (2.0,))
+
+
+def test_long_runs_do_not_overflow_the_step_growth():
+    """``t_end = 2000`` at ``dt_max = 0.05``: over 1000 blocks, ``2**b`` would exceed a float
+    (OverflowError seen at ``t_end ≳ 1700``). Once capped the step stays ``dt_max``: the step
+    count from the first capped block on is the fewest steps of at most ``dt_max`` covering
+    ``[t_cap, t_end]`` (only the last, cut block may be shorter)."""
+    s = TimeSettings(t_end=2000.0)
+    g = TimeGrid.build(s)
+    assert g.t_end == 2000.0
+    first = next(i for i, b in enumerate(g.blocks)
+                 if abs(b.dt - s.dt_max) <= 1e-12 * s.dt_max)  # 1e-12: rounding of t0 + n dt
+    assert all(b.dt <= s.dt_max * (1 + 1e-12) for b in g.blocks)
+    t_cap = g.blocks[first].t0
+    assert sum(b.n for b in g.blocks[first:]) == math.ceil((2000.0 - t_cap) / s.dt_max - 1e-9)

@@ -57,7 +57,9 @@ def surface_grid(L: float, m: float, probes=(), points_per_decade: int = 40,
     """Sample points on the top: ``0``, ``±`` log-spaced from ``x_lo`` to ``L/2``, and the probes.
 
     ``x_lo`` defaults to ``m/100``, well inside the load, so the slope profile shows how the
-    tip is regularised. Probes and their mirror images are included exactly.
+    tip is regularised. Probes and their mirror images are included exactly, and so are
+    ``L/2 − 1`` and ``L/2 − 1/2``: the band ``L/2 − 1 ≤ |x| < L/2`` that the driver's
+    layer-too-short check watches (the log grid alone has no point there at ``L = 50``).
     """
     half = 0.5 * L
     x_lo = m / 100.0 if x_lo is None else x_lo
@@ -65,7 +67,8 @@ def surface_grid(L: float, m: float, probes=(), points_per_decade: int = 40,
         raise ConfigError(f"[output] x_lo = {x_lo:g}: must be in (0, L/2) = (0, {half:g})")
     n = max(2, int(round(points_per_decade * math.log10(half / x_lo))) + 1)
     pos = np.geomspace(x_lo, half, n)
-    pos = np.union1d(pos, np.abs([p for p in probes if p != 0.0]))
+    band = [b for b in (half - 1.0, half - 0.5) if b > x_lo]
+    pos = np.union1d(pos, np.abs([p for p in probes if p != 0.0] + band))
     x = np.concatenate([-pos[::-1], [0.0], pos])
     return x
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import io
 import json
 import math
@@ -28,6 +29,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from ridge.schema import ConfigError
 
 from .options import MeshOptions
 
@@ -38,6 +41,20 @@ BUILDER_VERSION = 1
 #: physical group name -> tag written to the .msh
 GROUPS = {"top": 1, "base": 2, "ends": 3, "layer": 10}
 ALGORITHMS = {"meshadapt": 1, "delaunay": 5, "frontal": 6}
+#: optional modules the mesh code imports -> (Debian package providing it, what needs it)
+OPTIONAL = {"h5py": ("python3-h5py", "[mesh] export_xdmf = true (meshio's XDMF writer)")}
+
+
+def require(module: str) -> None:
+    """Fail loudly, in one line, when an optional module the run will use is missing (a fresh
+    machine without Debian's *recommended* packages): name it and the package that provides it."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        package, user = OPTIONAL[module]
+        raise ConfigError(f"{user} needs the Python module {module}, which is missing: install "
+                          f"the Debian package {package} (scripts/bootstrap.sh does), or set "
+                          f"[mesh] export_xdmf = false") from None
 
 
 def cache_path(options: MeshOptions, L: float, directory: Path | None = None) -> Path:
@@ -154,6 +171,8 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     from fem.compat import geometry_dofmap, mesh_from_gmsh
 
     rank = comm.rank
+    if options.export_xdmf:  # every rank, before anything is built: one line, exit 2
+        require("h5py")
     path = cache_path(options, L, directory) if rank == 0 else None
     path = comm.bcast(path, root=0)
     info: dict = {"file": str(path)}
@@ -166,10 +185,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
                 info["cached"] = False
                 info.update(build_msh(options, L, path))
                 if options.export_xdmf:
-                    try:
-                        info["xdmf"] = str(export_xdmf(path))
-                    except Exception as exc:  # inspection only: never fatal
-                        info["xdmf_error"] = f"{type(exc).__name__}: {exc}"
+                    info["xdmf"] = str(export_xdmf(path))
         except Exception as exc:
             error = f"mesh generation failed: {type(exc).__name__}: {exc}"
     error = comm.bcast(error, root=0)

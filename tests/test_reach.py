@@ -33,3 +33,20 @@ def test_the_end_band_is_sampled_so_the_short_layer_warning_can_fire(tmp_path):
         ratio = s["validity"]["end_displacement_over_height"]
         assert (ratio > ValidityWatch.END_LIMIT) is fires, ratio
         assert any("too short" in w for w in s["warnings"]) is fires
+
+
+def test_a_missing_optional_module_fails_loudly_naming_its_package(tmp_path, monkeypatch, capsys):
+    """meshio's XDMF writer needs h5py, which Debian's python3-meshio only *recommends*: a fresh
+    machine lacked it and the mesh builder recorded ``xdmf_error`` quietly. Now the run stops
+    before meshing: one line naming the module and the package, exit 2, nothing written."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py now raises ImportError
+    out = tmp_path / "never"
+    cache = tmp_path / "cache"
+    monkeypatch.setattr("meshes.builder.CACHE_DIR", cache)
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "solver=fem",
+                 "--set", "case=static", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "h5py" in err and "python3-h5py" in err, err
+    assert not out.exists() and not cache.exists()

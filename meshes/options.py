@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ridge.schema import POSITIVE, ConfigError, Range, setting
 
 __all__ = ["MeshOptions", "check_against_load"]
@@ -40,6 +42,10 @@ class MeshOptions:
     algorithm: str = setting("delaunay", "gmsh 2D algorithm", choices=("delaunay", "frontal", "meshadapt"))
     cache: bool = setting(True, "reuse meshes/cache/<hash>.msh built with the same parameters")
     export_xdmf: bool = setting(True, "also write the cached mesh as XDMF (meshio) for ParaView")
+    max_cells: int = setting(100000, "refuse a mesh whose cell count, estimated from the size "
+                             "law before gmsh runs, exceeds this (gmsh takes 42 s for the 17k "
+                             "cells of L = 2000, superlinearly more for longer layers)",
+                             range=Range(1, 10**9))
 
     def __post_init__(self):
         for key in ("rate", "tip_rate"):
@@ -57,6 +63,17 @@ class MeshOptions:
         return min(self.h_min + self.tip_rate * self.tip_radius
                    + self.rate * (d - self.tip_radius), self.h_max)
 
+    def estimated_cells(self, L: float) -> float:
+        """Triangles gmsh will make for the layer of length ``L``: ``∫_Ω dA / (√3 h(d)²/4)``
+        (equilateral triangles of side ``h``), by the trapezoidal rule on a grid graded from
+        ``h_min/10`` to ``L/2`` and ``1``. Measured against gmsh: 0.83–1.13 of its count
+        (``tests/test_reach.py``)."""
+        x = np.concatenate([[0.0], np.geomspace(self.h_min / 10, 0.5 * L, 400)])
+        y = np.concatenate([[0.0], np.geomspace(self.h_min / 10, 1.0, 200)])
+        d = np.hypot(*np.meshgrid(x, y, indexing="ij"))
+        inv_area = 4.0 / (math.sqrt(3.0) * np.vectorize(self.size, otypes=[float])(d) ** 2)
+        return 2.0 * float(np.trapz(np.trapz(inv_area, y, axis=1), x))  # both halves
+
     def key(self, L: float) -> dict:
         """Everything the mesh depends on (the cache key)."""
         return {"L": float(L), "h_min": self.h_min, "rate": self.rate, "h_max": self.h_max,
@@ -69,7 +86,9 @@ def check_against_load(options: MeshOptions, m: float, L: float) -> list[str]:
 
     - ``h_min ≥ m``: the Gaussian load of width ``m`` cannot be resolved at all -> error;
     - ``h_min > m/5``: under-resolved load (the tip height and slope lose accuracy) -> warning;
-    - ``h_max ≥ L/4``: too few elements along the layer -> error.
+    - ``h_max ≥ L/4``: too few elements along the layer -> error;
+    - more cells than ``max_cells``, estimated from the size law -> error (a long layer
+      otherwise meshes for hours with no output: ``L = 1e5`` ran over 15 minutes).
     """
     if options.h_min >= m:
         raise ConfigError(f"[mesh] h_min = {options.h_min:g}: must be in (0, m) = (0, {m:g}) "
@@ -83,4 +102,9 @@ def check_against_load(options: MeshOptions, m: float, L: float) -> list[str]:
                    "fewer than ~10 elements; tip height and slope lose accuracy")
     if not math.isfinite(options.size(L)):
         raise ConfigError("[mesh] size law is not finite")
+    cells = options.estimated_cells(L)
+    if cells > options.max_cells:
+        raise ConfigError(f"[geometry] L = {L:g}: the mesh would have about {cells:.2g} cells "
+                          f"(estimated from the [mesh] size law), more than [mesh] max_cells = "
+                          f"{options.max_cells}; raise max_cells or coarsen h_max")
     return out

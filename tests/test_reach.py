@@ -50,3 +50,32 @@ def test_a_missing_optional_module_fails_loudly_naming_its_package(tmp_path, mon
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "h5py" in err and "python3-h5py" in err, err
     assert not out.exists() and not cache.exists()
+
+
+@pytest.mark.parametrize("L, kw", [(50.0, {}), (200.0, {}), (50.0, {"h_min": 1e-9}),
+                                   (50.0, {"h_min": 1e-4, "rate": 0.5})])
+def test_the_cell_estimate_tracks_gmsh(tmp_path, L, kw):
+    """The size-law integral against gmsh's count: measured 0.83–1.13 on these meshes (and
+    1.13 at L = 2000, 19.6k vs 17.4k, too slow for a test); asserted within [0.75, 1.33]."""
+    from meshes.builder import build_msh
+    from meshes.options import MeshOptions
+
+    opts = MeshOptions(**kw)
+    cells = build_msh(opts, L, tmp_path / "m.msh")["cells"]
+    assert 0.75 < opts.estimated_cells(L) / cells < 1.33
+
+
+def test_a_mesh_past_the_cell_limit_is_refused_before_gmsh_runs(tmp_path):
+    """``L = 1e5`` meshed for over 15 minutes with no output (estimate: 8e5 cells). Now: one
+    line naming L, the estimate and ``max_cells``, exit 2, within the timeout (the FEM import
+    and the check take seconds; 300 s leaves room for a loaded machine)."""
+    import subprocess
+
+    out = tmp_path / "never"
+    r = subprocess.run([str(ROOT / ".venv" / "bin" / "ridge"), "run", str(GROWTH), "--out",
+                        str(out), "--set", "solver=fem", "--set", "case=static",
+                        "--set", "L=1e5", "--quiet"], capture_output=True, text=True, timeout=300)
+    err = r.stderr.strip()
+    assert r.returncode == 2 and err.count("\n") == 0, err
+    assert "[geometry] L = 100000" in err and "max_cells = 100000" in err, err
+    assert not out.exists()

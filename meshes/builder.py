@@ -57,6 +57,23 @@ def require(module: str) -> None:
                           f"[mesh] export_xdmf = false") from None
 
 
+def initialize_gmsh(gmsh, **kwargs) -> None:
+    """``gmsh.initialize`` that keeps the process's SIGTERM and SIGINT handlers: the gmsh library
+    installs its own C-level handlers (SIGTERM then killed the run with rc 143, no message, no
+    clean stop) and, when ``interruptible``, sets SIGINT to the default. Re-installing the Python
+    handlers afterwards gives the FEM the clean path of the other solvers (``ridge.cli``)."""
+    import signal
+    import threading
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    gmsh.initialize(interruptible=False, **kwargs)
+    if threading.current_thread() is not threading.main_thread():
+        return  # Python handlers can only be set from the main thread
+    for sig, handler in saved.items():
+        if handler is not None:  # None: installed outside Python, cannot be restored
+            signal.signal(sig, handler)
+
+
 def cache_path(options: MeshOptions, L: float, directory: Path | None = None) -> Path:
     import gmsh
 
@@ -74,7 +91,7 @@ def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False)
     h_min, rate, h_max = options.h_min, options.rate, options.h_max
     initialized = gmsh.isInitialized()
     if not initialized:
-        gmsh.initialize(readConfigFiles=False)
+        initialize_gmsh(gmsh, readConfigFiles=False)
     try:
         gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
         gmsh.option.setNumber("General.Verbosity", 2 if verbose else 0)
@@ -201,7 +218,7 @@ def load_mesh(comm, options: MeshOptions, L: float, directory: Path | None = Non
     if rank == 0:
         init = not gmsh.isInitialized()
         if init:
-            gmsh.initialize()
+            initialize_gmsh(gmsh)
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("layer-from-file")  # physical names are read from the file here
         gmsh.merge(str(path))

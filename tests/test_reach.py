@@ -79,3 +79,46 @@ def test_a_mesh_past_the_cell_limit_is_refused_before_gmsh_runs(tmp_path):
     assert r.returncode == 2 and err.count("\n") == 0, err
     assert "[geometry] L = 100000" in err and "max_cells = 100000" in err, err
     assert not out.exists()
+
+
+RIDGE = str(ROOT / ".venv" / "bin" / "ridge")
+
+
+def _rows(path):
+    try:
+        return len(path.read_text().splitlines()) - 1
+    except FileNotFoundError:
+        return 0
+
+
+@pytest.mark.fem
+def test_sigterm_stops_the_fem_cleanly_and_it_resumes(tmp_path):
+    """gmsh installs its own SIGTERM handler: the FEM died with rc 143, no message. Now it takes
+    the clean path of the other solvers: rc 130, the interruption line, the finished steps kept,
+    and ``--resume`` finishes the run from a checkpoint. gmsh initialises whether the mesh is
+    built or read from the cache, so both paths lost the handler."""
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "cut"
+    args = [RIDGE, "run", str(GROWTH), "--out", str(out), "--set", "solver=fem",
+            "--set", "output.fields=false", "--set", "mesh.h_min=3e-5",
+            "--set", "time.t_end=0.6", "--set", "time.dt_first=1e-3", "--set", "time.dt_max=1e-3",
+            "--set", "time.block_growth=1", "--set", "time.steps_per_block=600",
+            "--set", "output.snapshots=[0.0, 0.6]", "--set", "output.checkpoint_every=5",
+            "--quiet"]
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while _rows(out / "history.csv.part") < 12 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished (or failed) before it could be stopped"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (proc.returncode, err)
+    assert "interrupted" in err and "--resume" in err, err
+    assert _rows(out / "history.csv.part") >= 12 and (out / "checkpoint.npz").exists()
+    r = subprocess.run(args + ["--resume"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["resumed_from_step"] >= 10 and s["steps"] == 601

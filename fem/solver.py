@@ -80,6 +80,24 @@ from .compat import petsc_vec
 __all__ = ["create", "FemSolver"]
 
 
+_COLLECT_AT_EXIT = False
+
+
+def _collect_petsc_garbage_at_exit() -> None:
+    """Collect the cycles holding PETSc objects (the marching generator, the GMRES solver's
+    python preconditioner) while PETSc is alive. Left to interpreter shutdown, petsc4py
+    destroyed them after PETSc had finalised: the process segfaulted at exit (rc 139) after a
+    solver failure instead of exiting 1. ``atexit`` runs handlers last-in first-out, so one
+    registered after petsc4py's initialisation runs before its finalisation."""
+    global _COLLECT_AT_EXIT
+    if not _COLLECT_AT_EXIT:
+        import atexit
+        import gc
+
+        atexit.register(gc.collect)
+        _COLLECT_AT_EXIT = True
+
+
 def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
            fields_dir: Path | None = None, comm=None) -> "FemSolver":
     """The :mod:`ridge.solvers` entry point."""
@@ -88,6 +106,9 @@ def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
 
 class FemSolver:
     """Builds the mesh, the spaces, the matrices and the sampler; :meth:`run` steps in time."""
+
+    #: times MUMPS's work space (ICNTL(14)) is doubled after an out-of-work-space factorisation
+    WORKSPACE_RETRIES = 6
 
     def __init__(self, config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
                  fields_dir: Path | None = None, comm=None):
@@ -126,6 +147,8 @@ class FemSolver:
         from petsc4py import PETSc
 
         from meshes.builder import load_mesh
+
+        _collect_petsc_garbage_at_exit()
 
         from .sampling import TopSampler
 
@@ -215,7 +238,9 @@ class FemSolver:
         # ICNTL(14): extra work space over the analysis' estimate. The analysis is done once,
         # for the first matrix; LDLᵀ pivoting of later ones (μ from G + G1 down to G) can need
         # more: MUMPS failed with INFOG(1) = −9 at G = 0.01 with its default 20 %.
-        PETSc.Options()[f"{prefix}mat_mumps_icntl_14"] = self.options.mumps_workspace_percent
+        self._prefix = prefix
+        self._set_workspace(self.options.mumps_workspace_percent)
+        self._analysis = None  # (μ, ICNTL(14)) of the matrix MUMPS analysed: checkpointed
         ksp.setFromOptions()
         self.ksp = ksp
         self._pc = pc
@@ -235,17 +260,42 @@ class FemSolver:
 
         t0 = time.perf_counter()
         same = PETSc.Mat.Structure.SAME_NONZERO_PATTERN
-        self.A_base.copy(self.A, structure=same)
-        self.A.axpy(mu, self.K, structure=same)
-        try:
-            self.ksp.setOperators(self.A)
-            self.ksp.setUp()
-        except PETSc.Error as exc:
-            raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}; {exc})",
-                              step, t) from None
+        if self._analysis is None:  # this matrix is the one MUMPS analyses
+            self._analysis = (mu, self._workspace)
+        for attempt in range(self.WORKSPACE_RETRIES + 1):
+            self.A_base.copy(self.A, structure=same)
+            self.A.axpy(mu, self.K, structure=same)
+            try:
+                self.ksp.setOperators(self.A)
+                self.ksp.setUp()
+            except PETSc.Error as exc:
+                raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}; {exc})",
+                                  step, t) from None
+            info = self._pc.getFactorMatrix().getMumpsInfog(1)
+            if info >= 0:
+                break
+            # PETSc does not raise on a failed MUMPS factor (the next solve gave NaN: GMRES
+            # reason −9) and never refactorises after one. INFOG(1) = −8/−9: work space too
+            # small. The analysis was made for an earlier matrix (first μ = G + G1); LDLᵀ
+            # pivoting of a much softer one can need more (G = 1e−3: 151868 entries short at
+            # 200 %). Analyse this matrix afresh with twice the work space.
+            if info not in (-8, -9) or attempt == self.WORKSPACE_RETRIES:
+                raise SolverError(f"MUMPS factorisation failed ({self._mumps_info()}, "
+                                  f"ICNTL(14) = {self._workspace})", step, t)
+            self._set_workspace(2 * self._workspace)
+            self.ksp.reset()
+            self._analysis = (mu, self._workspace)
         self._mu = mu
         self.info["factorisations"] += 1
         self.info["timings"]["factorise"] += time.perf_counter() - t0
+
+    def _set_workspace(self, percent: int) -> None:
+        """ICNTL(14), read by MUMPS at its next analysis (through the options database)."""
+        from petsc4py import PETSc
+
+        self._workspace = int(percent)
+        PETSc.Options()[f"{self._prefix}mat_mumps_icntl_14"] = self._workspace
+        self.info["mumps_workspace_percent"] = self._workspace
 
     def _mumps_info(self) -> str:
         try:
@@ -347,7 +397,8 @@ class FemSolver:
         order = np.lexsort(all_keys.T[::-1])
         all_keys, all_values = all_keys[order], all_values[order]
         return {"dof_keys": all_keys, "u": all_values[:, 0], "w": all_values[:, 1],
-                "du": all_values[:, 2], "dt_prev": np.array([0.0 if dt_prev is None else dt_prev])}
+                "du": all_values[:, 2], "dt_prev": np.array([0.0 if dt_prev is None else dt_prev]),
+                "mumps_analysis": np.array(self._analysis, dtype=float)}
 
     def _dof_keys(self):
         """``(sub-space id, x, y)`` of every local DOF of ``W`` (owned and ghost), rounded to
@@ -448,8 +499,12 @@ class FemSolver:
             self._restore(start, (u_prev, w, du_prev))
             dt_prev = float(np.asarray(start["dt_prev"]).ravel()[0]) or None
             # MUMPS analyses the first matrix it factorises and reuses that analysis: analyse
-            # the same matrix as the uninterrupted run did, so every later factor is the same
-            self._factorise(first_mu, done, float("nan"))
+            # the same matrix, with the same work space, as the uninterrupted run last did
+            # (the first one, or the one re-analysed after a work-space failure), so every
+            # later factor is the same
+            mu_a, workspace = np.asarray(start.get("mumps_analysis", (first_mu, self._workspace)))
+            self._set_workspace(int(workspace))
+            self._factorise(float(mu_a), done, float("nan"))
 
         order = self.config.time.order
         iterate = self.options.block_start == "iterate"

@@ -122,3 +122,73 @@ def test_sigterm_stops_the_fem_cleanly_and_it_resumes(tmp_path):
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok" and s["resumed_from_step"] >= 10 and s["steps"] == 601
+
+
+# A reduced growth case: 0⁺ at μ = G + G1, then steps of 0.01–0.04 (μ → G + ~0.15): the first
+# factorisation after 0⁺ is the one MUMPS ran out of work space on at G = 1e−3.
+REDUCED = ["--set", "output.fields=false", "--set", "time.t_end=0.2", "--set", "time.dt_first=0.01",
+           "--set", "time.steps_per_block=2", "--set", "output.snapshots=[0.0, 0.2]",
+           "--set", "L=200", "--quiet"]
+
+
+def _history(path):
+    import csv
+
+    with open(path / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@pytest.mark.fem
+@pytest.mark.parametrize("G", [1e-3, 1e4])
+def test_fem_runs_both_ends_of_the_modulus_range_with_defaults(tmp_path, G):
+    """``G = 1e−3`` failed (GMRES reason −9 on a failed MUMPS factor; ``block_start =
+    "factorise"``: MUMPS work space). Now both ends run with the default discretisation and
+    match the exact solution under the same time recursion (``[fourier] time = "recursion"``,
+    isolating the space error; ``L = 200`` so the clamped ends, felt at ``L = 50`` when
+    ``1/G = 1000``, are not). Measured: ``u_y,max`` 9e−6 (G = 1e−3) and 3.0e−4 (G = 1e4),
+    slope(0.01) 9e−6 and 2.0e−4, relative to the largest value of the history. Tolerance
+    5e−4: 1.7x the worst; at G = 1e4 this is 3x the FEM's 1e−4 target at G = 0.1 (the tip
+    region x_γ shrinks like 1/G on a fixed mesh)."""
+    fem, ref = tmp_path / "fem", tmp_path / "ref"
+    assert main(["run", str(GROWTH), "--out", str(fem), "--set", "solver=fem",
+                 "--set", f"G={G}", *REDUCED]) == 0
+    assert main(["run", str(GROWTH), "--out", str(ref), "--set", "fourier.time=recursion",
+                 "--set", f"G={G}", *REDUCED]) == 0
+    a, b = _history(fem), _history(ref)
+    assert np.array_equal(a["t"], b["t"])
+    for key in ("uy_max", "slope_at_0.01"):
+        err = np.max(np.abs(a[key] - b[key])) / np.max(np.abs(b[key]))
+        assert err < 5e-4, (key, err)
+
+
+@pytest.mark.fem
+def test_a_fem_failure_exits_1_with_its_message_not_a_segfault(tmp_path):
+    """After a failed MUMPS factor the GMRES block start fails (reason −9); the process then
+    segfaulted at exit (rc 139: petsc4py destroying objects after PETSc finalised). The
+    failed factor is reproduced here by hiding the factorisation check (the code before the
+    fix); the exit must be 1 with the solver's one line. (The crash is at the mercy of the
+    memory layout: reproduced at L = 50, not at L = 200.)"""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "import fem.solver as fs\n"
+        "from ridge.solvers import SolverError\n"
+        "fs.FemSolver.WORKSPACE_RETRIES = 0\n"
+        "orig = fs.FemSolver._factorise\n"
+        "def unchecked(self, mu, step, t):\n"
+        "    try:\n"
+        "        orig(self, mu, step, t)\n"
+        "    except SolverError:\n"
+        "        self._mu = mu\n"
+        "fs.FemSolver._factorise = unchecked\n"
+        "from ridge.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n")
+    r = subprocess.run([sys.executable, "-c", script, "run", str(GROWTH), "--out",
+                        str(tmp_path / "f"), "--set", "solver=fem", "--set", "G=1e-3", *REDUCED,
+                        "--set", "L=50"],  # the crash depends on the memory layout: seen at 50
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 1, (r.returncode, r.stderr[-500:])
+    assert r.stderr.strip().count("\n") == 0 and "solver failed" in r.stderr, r.stderr

@@ -41,7 +41,8 @@ from scipy.optimize import brentq
 
 from ridge.schema import ConfigError
 
-__all__ = ["Boundary", "graded_half", "build_boundary", "check_layout", "rectangle"]
+__all__ = ["Boundary", "graded_half", "build_boundary", "check_layout", "derived_layout",
+           "rectangle"]
 
 SIDES = ("base", "right", "top", "left")
 
@@ -132,8 +133,64 @@ def base_nodes(L: float, options) -> np.ndarray | None:
     return top_nodes(L, options.base, options.base_min_spacing)
 
 
+#: the ridge region: the dimple ``x_min`` sits near ``2.8 H`` (FORMULATION §7, Fig 3)
+RIDGE_HALF_WIDTH = 3.0
+#: largest base element under the ridge: the base traction varies on the scale ``H``; static
+#: errors in ``u_y,max`` measured at L = 50 (tests/test_reach.py): spacing 0.25 → 5.0e−4,
+#: 0.5 → 1.4e−3, 1 → 9.0e−3, 1.25 → 1.9e−2, 2 → 2.4e−2 (and 14 % in ``u_y,min``);
+#: the paper's layout at ``L = 500`` (spacing 2.5) gave ``u_y,max`` 18 % too high.
+BASE_SPACING_MAX = 1.0
+
+
+def _reference_length() -> float:
+    """The paper's ``L``, for which the ``[bem]`` counts are given."""
+    from ridge.parameters import Parameters
+
+    return Parameters().L
+
+
+def derived_layout(options, m: float, L: float):
+    """The layout a run uses. ``layout = "given"``, or ``L`` at most the paper's ``L_ref``:
+    ``options`` as they are. ``"auto"`` for a longer layer: the counts describe the layout at
+    ``L_ref``, and the longer layer keeps its resolution near the ridge — the base graded from
+    a fifth of its spacing ``s = L_ref/base`` under the contact point (unless
+    ``base_min_spacing`` is set) and the top the fewest markers that keep its grading ratio
+    ``q`` (at ``L_ref``) from ``min_spacing`` to ``L/2``:
+    ``n = ⌈ln(1 + (L/2)(q − 1)/d) / ln q⌉`` per half (the geometric sum ``d (qⁿ − 1)/(q − 1)``)."""
+    import dataclasses
+
+    L_ref = _reference_length()
+    if options.layout != "auto" or L <= L_ref * (1 + 1e-12):
+        return options
+    changes = {}
+    if options.base_min_spacing <= 0:
+        changes["base_min_spacing"] = L_ref / options.base / 5
+        if options.base % 2:
+            changes["base"] = options.base + 1
+    d = options.min_spacing
+    if options.top // 2 * d < 0.5 * L_ref:  # else check_layout refuses the layout itself
+        nodes = graded_half(0.5 * L_ref, options.top // 2, d)
+        q = float((nodes[2] - nodes[1]) / (nodes[1] - nodes[0]))
+        if q > 1.0:
+            n = math.ceil(math.log1p(0.5 * L * (q - 1) / d) / math.log(q) - 1e-9)
+            if 2 * n > options.top:
+                changes["top"] = 2 * n
+    return dataclasses.replace(options, **changes)
+
+
+def base_spacing_under_ridge(options, L: float) -> float:
+    """Longest base element whose midpoint lies within ``RIDGE_HALF_WIDTH`` of ``x = 0``."""
+    nodes = base_nodes(L, options)
+    if nodes is None:
+        return L / options.base
+    h, mid = np.diff(nodes), 0.5 * (nodes[1:] + nodes[:-1])
+    near = np.abs(mid) <= RIDGE_HALF_WIDTH
+    return float(h[near].max() if near.any() else h[np.argmin(np.abs(mid))])
+
+
 def check_layout(options, m: float, L: float) -> None:
-    """Reject layouts that cannot resolve the load or do not fit: one ConfigError line."""
+    """Reject layouts that cannot resolve the load or the ridge, or do not fit: one
+    ConfigError line."""
     half = 0.5 * L
     n = options.top // 2
     d = options.min_spacing
@@ -148,6 +205,11 @@ def check_layout(options, m: float, L: float) -> None:
         raise ConfigError(f"[bem] base_min_spacing = {options.base_min_spacing:g}: "
                           f"{options.base // 2} markers per half overfill L/2 = {half:g}; must be "
                           f"in (0, L/base) = (0, {half / (options.base // 2):g})")
+    s = base_spacing_under_ridge(options, L)
+    if s > BASE_SPACING_MAX * (1 + 1e-12):
+        raise ConfigError(f"[bem] base = {options.base}: base markers {s:.3g} apart under the "
+                          f"ridge (L = {L:g}), must be <= {BASE_SPACING_MAX:g} (the layer "
+                          f"thickness); raise base or set base_min_spacing")
     nodes = graded_half(half, n, d)
     k = int(np.searchsorted(nodes, m))  # element containing x = m (the load's edge)
     h = nodes[min(k, n)] - nodes[min(k, n) - 1]

@@ -46,6 +46,11 @@ class BemOptions:
                           choices=METHODS)
     symmetry: bool = setting(True, "solve on the half x > 0 using the mirror symmetry of the "
                              "layer and the load (u_y even, u_x odd): 8x cheaper factorisations")
+    layout: str = setting("auto", "auto: the counts above at L <= 50 (the paper's L), and for a "
+                          "longer layer the same resolution near the ridge (base graded from a "
+                          "fifth of the base spacing at L = 50, top raised to keep its "
+                          "grading ratio; bem_reference.geometry.derived_layout) | given: the "
+                          "counts as they are", choices=("auto", "given"))
     rcond_min: float = setting(1e-13, "smallest reciprocal condition number accepted before a "
                                "system is declared singular", range=Range(0.0, 1.0, open_lo=True))
 

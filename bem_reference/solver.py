@@ -34,7 +34,7 @@ from scipy.interpolate import CubicSpline
 from ridge.observables import Profile
 from ridge.solvers import SolverError
 
-from .geometry import build_boundary, check_layout, top_nodes
+from .geometry import build_boundary, check_layout, derived_layout, top_nodes
 from .marching import march
 from .system import LayerSystem
 
@@ -99,8 +99,8 @@ def _system(opts, L: float, layout: str) -> LayerSystem:
 class BemSolver:
     def __init__(self, config, x, grid, fields_dir: Path | None = None):
         self.config, self.x, self.grid = config, np.asarray(x, float), grid
-        self.opts = opts = config.section("bem")
         p = config.params
+        self.opts = opts = derived_layout(config.section("bem"), p.m, p.L)
         check_layout(opts, p.m, p.L)   # ConfigError: one line, exit 2
         t0 = time.perf_counter()
         self.nodes = top_nodes(p.L, opts.top, opts.min_spacing)
@@ -125,6 +125,7 @@ class BemSolver:
             "elements": "straight constant elements, midpoint collocation, exact integrals",
             "markers": {"ends": opts.ends, "base": opts.base, "top": opts.top,
                         "total": self.system.bd.n},
+            "layout": opts.layout, "base_min_spacing": opts.base_min_spacing,
             "min_spacing": opts.min_spacing,
             "top_growth_ratio": float(half[1] / half[0]) if len(half) > 1 else 1.0,
             "top_max_spacing": float(half.max()),

@@ -34,7 +34,7 @@ from ridge.schema import ConfigError
 from ridge.solvers import SolverError
 from ridge.timegrid import TimeGrid
 
-SMALL = ["bem.ends=10", "bem.base=40", "bem.top=180", "bem.min_spacing=5e-6"]
+SMALL = ["bem.ends=10", "bem.base=50", "bem.top=180", "bem.min_spacing=5e-6"]  # base: 1 H apart, the coarsest accepted
 
 
 def _config(case, *overrides):
@@ -220,7 +220,7 @@ def test_decay_equals_static_minus_growth():
                                rtol=0, atol=1e-9 * np.abs(getattr(s, f)).max())
 
 
-@pytest.mark.parametrize("base", [40, 41])   # 41: a base marker on x = 0 is its own image
+@pytest.mark.parametrize("base", [50, 51])   # 51: a base marker on x = 0 is its own image
 def test_symmetric_half_system_equals_full_system(base):
     x = np.array([-0.3, 0.0, 1e-2, 0.5])
     res = []
@@ -274,7 +274,7 @@ def test_singular_system_names_the_marker_layout():
     with pytest.raises(SolverError) as exc:
         _run(cfg, np.array([0.0]))
     msg = str(exc.value)
-    assert "singular" in msg and "ends = 10, base = 40, top = 180, min_spacing = 5e-06" in msg
+    assert "singular" in msg and "ends = 10, base = 50, top = 180, min_spacing = 5e-06" in msg
 
 
 def test_graded_half_reaches_the_end_with_the_paper_ratio():
@@ -307,7 +307,7 @@ def test_ridge_run_with_the_bem_solver(tmp_path):
     args = ["run", str(tmp_path / "c.toml"), "--out", str(out), "--quiet"]
     (tmp_path / "c.toml").write_text('solver = "bem"\ncase = "growth"\n[time]\nt_end = 0.01\n'
                                      '[output]\nsnapshots = [0.0, 0.01]\n[bem]\nends = 10\n'
-                                     'base = 40\ntop = 180\nmin_spacing = 5e-6\n')
+                                     'base = 50\ntop = 180\nmin_spacing = 5e-6\n')
     assert main(args) == 0
     assert {p.name for p in out.iterdir()} >= {"history.csv", "profiles.csv", "summary.json"}
     summary = json.loads((out / "summary.json").read_text())

@@ -192,3 +192,69 @@ def test_a_fem_failure_exits_1_with_its_message_not_a_segfault(tmp_path):
                        capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 1, (r.returncode, r.stderr[-500:])
     assert r.stderr.strip().count("\n") == 0 and "solver failed" in r.stderr, r.stderr
+
+
+def _bem_vs_exact(overrides, keys=("uy_max", "uy_min", "ux_max")):
+    """Static BEM against the exact (infinite-layer) solution: relative errors."""
+    from ridge.observables import observe
+    from ridge.solvers import create_solver
+
+    out = {}
+    for solver in ("fourier", "bem"):
+        cfg = load_config(None, ['case="static"', f'solver="{solver}"', *overrides])
+        _, prof = next(iter(create_solver(cfg, sample_points(cfg), None).run()))
+        out[solver] = observe(prof)
+    return {k: abs(out["bem"][k] / out["fourier"][k] - 1) for k in keys}
+
+
+@pytest.mark.parametrize("L", [50.0, 500.0, 2000.0, 1e5])
+def test_bem_default_layout_follows_the_layer_length(L):
+    """The paper's markers at ``L = 500`` gave ``u_y,max`` 18 % high (0.0917 vs 0.0780), at
+    ``L = 2000`` 0.250: 200 evenly spaced base markers 2.5–10 H apart under the ridge. The
+    default layout now grades the base and adds top markers for a long layer. Measured against
+    the exact solution (``L = ∞``; the clamped ends at ``L ≥ 50`` contribute < 1e−6 at
+    ``G = 0.1``): ``u_y,max`` 5.0e−4, 4.0e−4, 4.1e−4, 4.9e−4; ``u_y,min`` ≤ 1.3e−3. Tolerance:
+    the BEM gate's 1e−3 for ``u_y,max`` (tests/gate/bem.toml) and 2e−3 for the dimple (1.5x
+    its error at L = 50, the paper's layout)."""
+    err = _bem_vs_exact([f"L={L}"])
+    assert err["uy_max"] < 1e-3 and err["ux_max"] < 1e-3 and err["uy_min"] < 2e-3, err
+
+
+def test_bem_layout_that_cannot_resolve_the_ridge_refuses(capsys, tmp_path):
+    """The given (paper's) counts at ``L = 500`` answered 18 % wrong with exit 0; now: one
+    line naming the base spacing under the ridge, exit 2, nothing written."""
+    out = tmp_path / "never"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "solver=bem", "--set",
+                 "case=static", "--set", "L=500", "--set", "bem.layout=given", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "[bem] base = 200" in err and "2.5 apart" in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("over, tol", [
+    # measured u_y,max / ux_max / u_y,min: 4.4e-4 / 1.4e-4 / 5.5e-3 (the clamped ends of L = 50
+    # are felt when 1/G = 1000: the dimple's error is the finite length, warned about)
+    (["G=1e-3"], (1e-3, 1e-3, 1e-2)),
+    (["G=1e4"], (1e-3, 1e-3, 2e-3)),      # 5.2e-5 / 4.0e-4 / 1.3e-3
+    (["m=1"], (1e-3, 1e-3, 2e-3)),        # 2.8e-4 / 1.4e-4 / 1.2e-3
+    (["gamma=1"], (1e-3, 1e-3, 2e-3)),    # linear in gamma: the errors of gamma = 0.2
+    (["gamma=1e-3"], (1e-3, 1e-3, 2e-3)),
+])
+def test_bem_parameter_range_ends_are_accurate(over, tol):
+    """The ends of each parameter's reach with the default layout, against the exact solution;
+    tolerances: the gate's 1e−3 (tests/gate/bem.toml) for the height and u_x, the dimple 2e−3
+    (1.5x its error with the paper's case). G1 does not enter a static solve; its ends are
+    time-marching (tests/test_bem.py)."""
+    err = _bem_vs_exact(over)
+    assert err["uy_max"] < tol[0] and err["ux_max"] < tol[1] and err["uy_min"] < tol[2], err
+
+
+@pytest.mark.parametrize("m", [1e-6, 1e-7])
+def test_bem_load_narrower_than_its_markers_refuses(m, capsys, tmp_path):
+    """``m`` below ``5 min_spacing`` cannot be resolved by the default layout: refused, one
+    line naming min_spacing and the bound m/5, exit 2."""
+    out = tmp_path / "never"
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", "solver=bem", "--set",
+                 "case=static", "--set", f"m={m}", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "[bem] min_spacing" in err and "m/5" in err, err

@@ -401,26 +401,66 @@ class FemSolver:
                 "mumps_analysis": np.array(self._analysis, dtype=float)}
 
     def _dof_keys(self):
-        """``(sub-space id, x, y)`` of every local DOF of ``W`` (owned and ghost), rounded to
-        1e-12, and their local indices: a name for each DOF that no partition changes."""
+        """``(sub-space id, x, y)`` of every local DOF of ``W`` (owned and ghost) and their local
+        indices: a name for each DOF that no partition changes (the coordinates as tabulated:
+        they are matched within a tolerance, never compared exactly)."""
         if getattr(self, "_keys", None) is None:
             keys, local = [], []
             for sid, sub in enumerate((self.W.sub(0).sub(0), self.W.sub(0).sub(1), self.W.sub(1))):
                 S, to_W = compat.collapse(sub)
                 xy = S.tabulate_dof_coordinates()[: len(to_W), :2]
-                keys.append(np.column_stack([np.full(len(to_W), float(sid)), np.round(xy, 12)]))
+                keys.append(np.column_stack([np.full(len(to_W), float(sid)), xy]))
                 local.append(to_W)
             self._keys = (np.concatenate(keys), np.concatenate(local))
         return self._keys
 
+    #: a saved DOF matches a local one within this fraction of the smallest mesh edge (two
+    #: distinct P2 DOFs of one sub-space are at least half an edge apart); coordinates tabulated
+    #: on another partition differ by round-off (rounding them to 12 decimals, as before, split
+    #: a key across partitions and left the other rank waiting in MUMPS)
+    MATCH_TOL = 1e-3
+
     def _restore(self, start: dict, functions) -> None:
-        """Put a checkpoint's global arrays into this partition's local DOFs."""
+        """Put a checkpoint's global arrays into this partition's local DOFs: each local DOF
+        takes the saved DOF of its sub-space nearest to it (KD-tree), which must lie within
+        ``MATCH_TOL`` of the smallest edge and be the only one that close. Any rank that cannot
+        match every DOF makes every rank refuse, with the same line (ConfigError, exit 2)."""
+        from scipy.spatial import cKDTree
+
+        from ridge.schema import ConfigError
+
         keys, local = self._dof_keys()
-        table = {tuple(k): i for i, k in enumerate(np.asarray(start["dof_keys"]))}
-        try:
-            rows = np.array([table[tuple(k)] for k in keys])
-        except KeyError as exc:
-            raise SolverError(f"checkpoint does not match this mesh (DOF at {exc} missing)") from None
+        saved = np.asarray(start["dof_keys"], dtype=float)
+        tol = self.MATCH_TOL * float(self.info["mesh"]["h_smallest"])
+        n_global = self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
+        rows = np.empty(len(keys), dtype=np.int64)
+        problem = None
+        if len(saved) != n_global:
+            problem = f"it holds {len(saved)} DOFs, this mesh {n_global}"
+        names = ("u_x", "u_y", "p")
+        for sid in range(3):
+            if problem:
+                break
+            mine = np.nonzero(keys[:, 0] == sid)[0]
+            theirs = np.nonzero(saved[:, 0] == sid)[0]
+            if len(mine) == 0:
+                continue
+            if len(theirs) < 2:
+                problem = f"no saved DOFs of {names[sid]}"
+                break
+            dist, idx = cKDTree(saved[theirs, 1:]).query(keys[mine, 1:], k=2)
+            bad = (dist[:, 0] > tol) | (dist[:, 1] <= tol)
+            if bad.any():
+                i = int(np.argmax(bad))
+                x, y = keys[mine[i], 1:]
+                problem = (f"the {names[sid]} DOF at ({x:.6g}, {y:.6g}) has "
+                           + ("no saved DOF" if dist[i, 0] > tol else "two saved DOFs")
+                           + f" within {tol:.2g}")
+                break
+            rows[mine] = theirs[idx[:, 0]]
+        problems = [p for p in self.comm.allgather(problem) if p]
+        if problems:
+            raise ConfigError(f"--resume: the checkpoint does not match this mesh: {problems[0]}")
         for f, name in zip(functions, ("u", "w", "du")):
             f.x.array[local] = np.asarray(start[name])[rows]  # owned and ghost: all consistent
 

@@ -258,3 +258,46 @@ def test_bem_load_narrower_than_its_markers_refuses(m, capsys, tmp_path):
                  "case=static", "--set", f"m={m}", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "[bem] min_spacing" in err and "m/5" in err, err
+
+
+@pytest.mark.fem
+def test_fem_checkpoint_keys_match_within_a_tolerance_and_refuse_otherwise():
+    """The FEM state is keyed by DOF coordinates. Rounded to 12 decimals, a coordinate
+    tabulated with a different round-off on another partition fell on the other side of a
+    rounding boundary: KeyError on one rank, the other hung in MUMPS. Now keys match by
+    nearest neighbour within ``MATCH_TOL`` of the smallest edge: a shift of 1e−11 (which
+    changes the 12-decimal key) resumes to the uninterrupted numbers (bit for bit, serial: same
+    partition, same factors); a shift of half the smallest edge refuses in one line."""
+    import itertools
+
+    from ridge.driver import time_grid
+    from ridge.schema import ConfigError
+    from ridge.solvers import create_solver
+
+    cfg = load_config(None, ['solver="fem"', "time.t_end=0.01", "output.snapshots=[0.0]",
+                             "output.fields=false"])
+    x, grid = sample_points(cfg), time_grid(cfg)
+    ref = create_solver(cfg, x, grid)
+    gen = ref.run()
+    ahead = [prof for _, prof in itertools.islice(gen, 4)]
+    start = {"step": 3, **{k: v.copy() for k, v in ref.state().items()}}
+    after = [prof for _, prof in itertools.islice(gen, 2)]
+    gen.close()
+    assert len(ahead) == 4 and len(after) == 2
+
+    keys = start["dof_keys"]
+    k = np.argmax((keys[:, 1] > 0.3) & (keys[:, 2] < -0.2))  # an interior DOF
+    nudged = dict(start, dof_keys=keys.copy())
+    nudged["dof_keys"][k, 1] += 1e-11
+    assert np.round(nudged["dof_keys"][k, 1], 12) != np.round(keys[k, 1], 12)
+    again = create_solver(cfg, x, grid)
+    got = [prof for _, prof in itertools.islice(again.run(start=nudged), 2)]
+    for a, b in zip(got, after):
+        assert np.array_equal(a.uy, b.uy) and np.array_equal(a.slope, b.slope)
+
+    h = again.info["mesh"]["h_smallest"]
+    moved = dict(start, dof_keys=keys.copy())
+    moved["dof_keys"][k, 1] += 0.5 * h
+    with pytest.raises(ConfigError, match="checkpoint does not match this mesh") as exc:
+        next(iter(create_solver(cfg, x, grid).run(start=moved)))
+    assert "\n" not in str(exc.value)

@@ -301,3 +301,24 @@ def test_fem_checkpoint_keys_match_within_a_tolerance_and_refuse_otherwise():
     with pytest.raises(ConfigError, match="checkpoint does not match this mesh") as exc:
         next(iter(create_solver(cfg, x, grid).run(start=moved)))
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.fem
+def test_resume_after_a_work_space_reanalysis_is_byte_identical(tmp_path, monkeypatch):
+    """At ``G = 1e−3`` MUMPS re-analyses the first factor after ``0⁺`` with twice the work space
+    (``mumps_workspace_percent`` 200 → 400). The checkpoint carries that analysis, so a resumed
+    run analyses the same matrix with the same work space and ends byte-identical."""
+    args = ["--set", "solver=fem", "--set", "G=1e-3", "--set", "output.checkpoint_every=4",
+            *REDUCED]
+    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    assert main(["run", str(GROWTH), "--out", str(ref), *args]) == 0
+    s = json.loads((ref / "summary.json").read_text())
+    assert s["solver_info"]["mumps_workspace_percent"] == 400  # the re-analysis happened
+    monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:7")
+    with pytest.raises(RuntimeError, match="injected fault"):
+        main(["run", str(GROWTH), "--out", str(cut), *args])
+    monkeypatch.delenv("RIDGE_INJECT_FAULT")
+    assert main(["run", str(GROWTH), "--out", str(cut), *args, "--resume"]) == 0
+    assert json.loads((cut / "summary.json").read_text())["resumed_from_step"] == 4
+    for name in ("history.csv", "profiles.csv"):
+        assert (cut / name).read_text() == (ref / name).read_text()

@@ -32,3 +32,6 @@ class FemOptions:
                          "(recovered from the 5 nearest top nodes, see fem.sampling)",
                          choices=("quartic", "element"))
     check_finite: bool = setting(True, "stop with SolverError when a step gives NaN/inf")
+    kinematics: str = setting("linear", "'linear' (small strain, this module) or 'finite' "
+                              "(neo-Hookean, fem.finite_strain; settings in [finite])",
+                              choices=("linear", "finite"))

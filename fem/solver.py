@@ -82,7 +82,11 @@ __all__ = ["create", "FemSolver"]
 
 def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
            fields_dir: Path | None = None, comm=None) -> "FemSolver":
-    """The :mod:`ridge.solvers` entry point."""
+    """The :mod:`ridge.solvers` entry point (``[fem] kinematics = "finite"``: the
+    finite-strain module :mod:`fem.finite_strain`)."""
+    if config.section("fem").kinematics == "finite":
+        from .finite_strain import create as create_finite
+        return create_finite(config, x, grid, fields_dir, comm)
     return FemSolver(config, x, grid, fields_dir, comm)
 
 

@@ -40,10 +40,11 @@ SECTION_CLASSES = {
     "fourier": "exact.options:FourierOptions",
     "mesh": "meshes.options:MeshOptions",
     "fem": "fem.options:FemOptions",
+    "finite": "fem.finite_options:FiniteOptions",
     "bem": "bem_reference.options:BemOptions",
 }
 #: the sections each solver reads
-SOLVER_SECTIONS = {"fourier": ("fourier",), "fem": ("mesh", "fem"), "bem": ("bem",)}
+SOLVER_SECTIONS = {"fourier": ("fourier",), "fem": ("mesh", "fem", "finite"), "bem": ("bem",)}
 SWEEPABLE = tuple(SECTION_OF)
 
 

@@ -1,0 +1,477 @@
+"""Finite-strain FEM: the incompressible neo-Hookean layer with solid surface tension on the
+deformed surface (FORMULATION §8.4), beside the linear solver of :mod:`fem.solver`.
+
+Chosen by ``[fem] kinematics = "finite"``; it shares the mesh (:mod:`meshes`), the top-surface
+sampling (:class:`fem.sampling.TopSampler`), the driver and the outputs with the linear FEM.
+Its own settings are the ``[finite]`` section (:mod:`fem.finite_options`).
+
+Model (reference coordinates ``X`` on ``Ω₀ = (−L/2, L/2) × (−1, 0)``, units of §2: ``γs = 1``).
+Plane strain, ``F = I + ∇u``, ``C = FᵀF``, ``J = det F``; the stationary point of::
+
+    Π(u, p) = ∫Ω₀ [G/2 (tr C − 2 − 2 ln J) − p (J − 1)] dX  +  γs ∫_top (|F e_x| − 1) dX  −  W_load
+
+— the incompressible neo-Hookean solid (Ogden, *Non-linear Elastic Deformations*, 1984;
+plane strain: ``tr C − 3`` of the 3D law with ``F₃₃ = 1``) with the pressure ``p`` the multiplier
+of ``J = 1`` and the solid surface energy on the **deformed** length ``|F e_x| dX``. On
+``J = 1`` the term ``−G ln J`` vanishes: it only shifts ``p`` by ``G`` so that the unloaded
+state is stress-free with ``p = 0`` (FORMULATION §8.4's ``Π`` with ``p`` → ``p + G``, the same
+solution). First Piola stress ``P = G (F − F⁻ᵀ) − p cof F``. Linearised about ``u = 0``:
+``P ≈ 2G ε(u) − p I`` and ``δ|F e_x| ≈ ∂X v_x + ∂X u_y ∂X v_y`` — exactly the discrete weak form
+of FORMULATION §3 on the same mesh (``∫_top ∂X v_x = 0`` between clamped ends). The
+alternative ``−(p + G)(J − 1)`` differs in the linearisation by ``G ∫ div u div v``, which
+Taylor–Hood makes small but not zero (measured: a relative 2e-4 offset from the linear FEM
+that does not vanish as γ → 0); hence ``ln J``,
+which `tests/test_finite_strain.py` checks (finite → linear with order 1 in γ).
+
+Line force (``[finite] load``), vertical, of total ``Γ`` (the liquid pulls straight up):
+
+- ``"reference"``: a dead load ``Γ g(X)`` per unit reference length, ``g`` the Gaussian of
+  :func:`ridge.loads.gaussian`;
+- ``"deformed"`` (default): the Gaussian sits where the contact line **is**: a force
+  ``Γ g(x)`` per unit deformed horizontal length at the deformed position ``x = X + u_x``, i.e.
+  ``Γ g(X + u_x) (1 + ∂X u_x)`` per unit reference length (total exactly ``Γ`` while ``x(X)`` is
+  monotone). Not conservative: the Newton matrix is the Gateaux derivative of the residual
+  (``ufl.derivative``), nonsymmetric, factorised by MUMPS LU.
+
+Why it matters (issue 16): within the load width the surface tension turns from ``−α`` to
+``+α``, and its horizontal components ``±γs (1 − cos α) ≈ ±γ²/8`` are not balanced by the
+vertical load: they squeeze the tip horizontally with a strain ``~ γ²/(8 G m)``. Under a dead
+load the load stays on the same material, which is squeezed into a spike; under the deformed
+load the force stays spread over the width ``m`` of space, whichever material is there.
+
+Newton: PETSc SNES (``newtonls``, line search ``[finite] line_search = "bt"``, MUMPS LU) on the
+mixed Taylor–Hood P2–P1 space; continuation in the load ``Γ`` from 0 to ``γ``: a first
+increment ``first_step·γ``, grown by ``grow`` after a step that took at most
+``easy_iterations``, halved on a failed step (the state restored), and the secant predictor
+from the last two converged loads. Every step's iterations and residual norms go to
+``summary.json`` (``solver_info.continuation``). A load increment below ``min_step·γ`` stops the
+run: :class:`ridge.solvers.SolverError` naming the last converged load (exit 1), the fields of
+that state written, its tip angle in ``solver_info``.
+
+Output, **in the deformed configuration**: the :class:`ridge.observables.Profile` keeps the
+reference abscissa ``x = X`` and the displacements ``u_x(X), u_y(X)`` (so the deformed profile is
+``(X + u_x, u_y)``), but its ``slope`` is the slope ``dy/dx = ∂X u_y / (1 + ∂X u_x)`` of the
+deformed surface; ``dux = ∂X u_x``. ``tip_alpha``: the angle to the horizontal of each deformed
+side at the reference points ``X = ±d``, ``d = tip_distance·m`` (outside the Gaussian, whose
+weight there is ``e^{−d²/m²}``), ``atan |dy/dx|``, averaged over the two sides, in degrees; the
+vector Neumann residual ``γ − 2 γs sin α``. As ``m → 0`` the load region and ``d`` shrink while
+the elastocapillary length ``γs/G`` stays, so the measured angle converges to the angle of the
+deformed cone at the tip (the measured sequences are in ``scripts/bench_finite.py``). ParaView
+fields (``u``, ``p`` in P1) on the deformed mesh.
+
+Cases: ``static`` only; growth and decay (the finite-strain Zener) are not built yet and are
+refused with a one-line :class:`ridge.schema.ConfigError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ridge.config import RunConfig
+from ridge.observables import Profile
+from ridge.parameters import Case
+from ridge.schema import ConfigError
+from ridge.solvers import SolverError
+
+__all__ = ["create", "FiniteStrainSolver", "tip_angles"]
+
+
+# --- the version-dependent calls (dolfinx 0.5.2; fem/compat.py will take them) --------------
+def _mixed_space(mesh):
+    """Taylor–Hood P2–P1 on ``mesh``."""
+    import ufl
+    from dolfinx import fem
+
+    cell = mesh.ufl_cell()
+    return fem.FunctionSpace(mesh, ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2),
+                                                     ufl.FiniteElement("Lagrange", cell, 1)]))
+
+
+def _vector_p1(mesh):
+    from dolfinx import fem
+
+    return fem.VectorFunctionSpace(mesh, ("Lagrange", 1))
+
+
+def _petsc_vec(f):
+    """The PETSc vector of a dolfinx Function."""
+    return f.vector
+
+
+def _vtk_file(comm, path: Path):
+    from dolfinx import io
+
+    return io.VTKFile(comm, str(path), "w")
+
+
+def _assemble_residual(b, form, jac_form, bcs, x):
+    """``b = R(x)`` with the Dirichlet rows ``x − g`` (Newton on the full vector)."""
+    import dolfinx.fem.petsc as fpetsc
+    from petsc4py import PETSc
+
+    with b.localForm() as loc:
+        loc.set(0.0)
+    fpetsc.assemble_vector(b, form)
+    fpetsc.apply_lifting(b, [jac_form], bcs=[bcs], x0=[x], scale=-1.0)
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    fpetsc.set_bc(b, bcs, x, -1.0)
+
+
+def _assemble_jacobian(A, form, bcs):
+    import dolfinx.fem.petsc as fpetsc
+
+    A.zeroEntries()
+    fpetsc.assemble_matrix(A, form, bcs=bcs)
+    A.assemble()
+
+
+# --- measurement -----------------------------------------------------------------------------
+def tip_angles(slope_left: float, slope_right: float) -> tuple[float, float, float]:
+    """``(α_left, α_right, mean)`` in degrees from the deformed slopes ``dy/dx`` on the two
+    sides of the tip (the left side rises towards the tip, the right side falls)."""
+    a_l = math.degrees(math.atan(slope_left))
+    a_r = math.degrees(math.atan(-slope_right))
+    return a_l, a_r, 0.5 * (a_l + a_r)
+
+
+def create(config: RunConfig, x: np.ndarray, grid, fields_dir: Path | None = None,
+           comm=None) -> "FiniteStrainSolver":
+    """The :mod:`ridge.solvers` entry point (through :func:`fem.solver.create`)."""
+    return FiniteStrainSolver(config, x, grid, fields_dir, comm)
+
+
+class FiniteStrainSolver:
+    """Mesh, spaces, forms, SNES; :meth:`run` continues the load to ``γ`` and yields the
+    static ridge."""
+
+    def __init__(self, config: RunConfig, x: np.ndarray, grid=None,
+                 fields_dir: Path | None = None, comm=None):
+        from meshes.options import check_against_load
+
+        t_start = time.perf_counter()
+        self.config = config
+        self.params = p = config.params
+        if Case(config.case) is not Case.STATIC:
+            raise ConfigError(f"case = {config.case.value!r}: [fem] kinematics = \"finite\" "
+                              "solves only case = \"static\" (the finite-strain Zener is not "
+                              "built yet)")
+        self.mesh_options = config.section("mesh")
+        self.options = config.section("finite")
+        self.fem_options = config.section("fem")
+        d = self.options.tip_distance * p.m
+        if d >= 0.25 * p.L:
+            raise ConfigError(f"[finite] tip_distance = {self.options.tip_distance:g}: must be in "
+                              f"[0.5, L/(4m)) = [0.5, {0.25 * p.L / p.m:g})")
+        mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
+        from mpi4py import MPI
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        if self.comm.rank == 0:
+            for msg in mesh_warnings:
+                warnings.warn(msg, stacklevel=2)
+        self.x = np.asarray(x, dtype=float)
+        self.fields_dir = Path(fields_dir) if fields_dir is not None else None
+        o = self.options
+        self.info: dict = {
+            "solver": "fem", "kinematics": "finite",
+            "model": "incompressible neo-Hookean, plane strain, surface energy on the deformed "
+                     "length (FORMULATION §8.4)",
+            "element": "Taylor-Hood P2-P1", "load": o.load,
+            "configuration": "deformed: profile (x + ux, uy); slope = dy/dx of the deformed "
+                             "surface; x is the reference abscissa X",
+            "tip_alpha_measured_at": [-d, d],
+            "warnings": list(mesh_warnings), "timings": {}, "mpi_ranks": self.comm.size}
+        self._setup()
+        self.info["timings"]["setup"] = time.perf_counter() - t_start
+
+    # --- building ---------------------------------------------------------------------------
+    def _setup(self):
+        import dolfinx.fem.petsc as fpetsc
+        import ufl
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        from meshes.builder import load_mesh
+
+        from .sampling import TopSampler
+
+        p, o, T = self.params, self.options, self.info["timings"]
+        t0 = time.perf_counter()
+        mesh, _cells, facet_tags, groups, minfo = load_mesh(self.comm, self.mesh_options, p.L)
+        T["mesh"] = time.perf_counter() - t0
+        self.mesh, self.info["mesh"] = mesh, minfo
+        self.info["cells"] = minfo["cells"]
+
+        t0 = time.perf_counter()
+        W = _mixed_space(mesh)
+        self.W = W
+        V, _ = W.sub(0).collapse()
+        self.info["dofs"] = int(W.dofmap.index_map.size_global * W.dofmap.index_map_bs)
+        fdim = mesh.topology.dim - 1
+        clamped = np.concatenate([facet_tags.indices[facet_tags.values == groups[g]]
+                                  for g in ("base", "ends")])
+        zero = fem.Function(V)
+        dofs = fem.locate_dofs_topological((W.sub(0), V), fdim, clamped)
+        self.bcs = [fem.dirichletbc(zero, dofs, W.sub(0))]
+
+        w = fem.Function(W)
+        self.w = w
+        u, pr = ufl.split(w)
+        v, q = ufl.TestFunctions(W)
+        ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags)
+        ds_top = ds(groups["top"])
+        ds_load = ds(groups["top"], metadata={"quadrature_degree": self.fem_options.load_quadrature})
+        I = ufl.Identity(2)
+        F = I + ufl.grad(u)
+        J = ufl.det(F)
+        G = fem.Constant(mesh, PETSc.ScalarType(p.G))
+        Fx = F[:, 0]  # F e_x: the deformed tangent of the top, per unit reference length
+        # Π: neo-Hookean (−G ln J: zero stress at F = I) + multiplier of J = 1 + surface
+        # energy (γs = 1)
+        energy = (0.5 * G * (ufl.tr(F.T * F) - 2 - 2 * ufl.ln(J)) - pr * (J - 1)) * ufl.dx \
+            + (ufl.sqrt(ufl.inner(Fx, Fx)) - 1) * ds_top
+        residual = ufl.derivative(energy, w, ufl.TestFunction(W))
+        self.Gamma = fem.Constant(mesh, PETSc.ScalarType(0.0))
+        X = ufl.SpatialCoordinate(mesh)
+        norm = 1.0 / (math.sqrt(math.pi) * p.m)
+        if o.load == "reference":
+            force = self.Gamma * norm * ufl.exp(-(X[0] / p.m) ** 2)
+        else:  # per deformed horizontal length at x = X + u_x
+            xd = X[0] + u[0]
+            force = self.Gamma * norm * ufl.exp(-(xd / p.m) ** 2) * (1 + ufl.Dx(u[0], 0))
+        residual = residual - force * v[1] * ds_load
+        jacobian = ufl.derivative(residual, w, ufl.TrialFunction(W))
+        self._R = fem.form(residual)
+        self._J = fem.form(jacobian)
+        # checks: area change ∫(J − 1) (q = 1 lies in P1, so Newton makes it vanish) and the
+        # constraint residual ∫ q (J − 1) for every P1 q
+        self._area_change = fem.form((J - 1) * ufl.dx)
+        self._constraint = fem.form(ufl.inner(J - 1, q) * ufl.dx)
+        self._load_total = fem.form(force * ds_load)
+        T["forms"] = time.perf_counter() - t0
+
+        self.A = fpetsc.create_matrix(self._J)
+        self.b = fpetsc.create_vector(self._R)
+        snes = PETSc.SNES().create(self.comm)
+        prefix = f"ridge_finite_{id(self)}_"
+        snes.setOptionsPrefix(prefix)
+        snes.setType("newtonls")
+        snes.setFunction(self._snes_residual, self.b)
+        snes.setJacobian(self._snes_jacobian, self.A)
+        snes.setTolerances(rtol=o.rtol, atol=o.atol, stol=0.0, max_it=o.max_iterations)
+        opts = PETSc.Options()
+        opts[f"{prefix}snes_linesearch_type"] = o.line_search  # petsc4py 3.18: no getLineSearch
+        ksp = snes.getKSP()
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        opts[f"{prefix}mat_mumps_icntl_14"] = self.fem_options.mumps_workspace_percent
+        snes.setFromOptions()
+        ksp.setFromOptions()
+        self.snes = snes
+
+        t0 = time.perf_counter()
+        d = self.options.tip_distance * p.m
+        self.sampler = TopSampler(W, facet_tags, groups["top"], self.x, self.fem_options.slope)
+        self.tip_sampler = TopSampler(W, facet_tags, groups["top"], np.array([-d, d]),
+                                      self.fem_options.slope)
+        T["sampler"] = time.perf_counter() - t0
+        for key in ("newton", "sample"):
+            T[key] = 0.0
+
+    # --- SNES callbacks ---------------------------------------------------------------------
+    def _snes_residual(self, snes, x, b):
+        from petsc4py import PETSc
+
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        x.copy(_petsc_vec(self.w))
+        self.w.x.scatter_forward()
+        _assemble_residual(b, self._R, self._J, self.bcs, x)
+
+    def _snes_jacobian(self, snes, x, A, P):
+        _assemble_jacobian(A, self._J, self.bcs)
+
+    # --- measurements -----------------------------------------------------------------------
+    def _profile(self) -> Profile:
+        s = self.sampler.sample(self.w.x.array)
+        return Profile(x=self.x, ux=s["ux"], uy=s["uy"], slope=s["slope"] / (1.0 + s["dux"]),
+                       dux=s["dux"])
+
+    def measure(self) -> dict:
+        """Tip angle, vector Neumann residual and incompressibility of the current state."""
+        from dolfinx import fem
+        import dolfinx.fem.petsc as fpetsc
+        from petsc4py import PETSc
+
+        s = self.tip_sampler.sample(self.w.x.array)
+        dydx = s["slope"] / (1.0 + s["dux"])
+        a_l, a_r, alpha = tip_angles(dydx[0], dydx[1])
+        gamma = float(self.Gamma.value)
+        c = fpetsc.assemble_vector(self._constraint)
+        c.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        area = self.comm.allreduce(fem.assemble_scalar(self._area_change))
+        load = self.comm.allreduce(fem.assemble_scalar(self._load_total))
+        # only the pressure rows of c are the constraint; its u rows are zero (q-only form)
+        out = {"load": gamma, "tip_alpha": alpha, "tip_alpha_left": a_l, "tip_alpha_right": a_r,
+               "neumann_residual": gamma - 2.0 * math.sin(math.radians(alpha)),
+               "neumann_alpha": math.degrees(math.asin(gamma / 2)) if gamma < 2 else math.nan,
+               "linear_alpha": math.degrees(math.atan(gamma / 2)),
+               "constraint_residual_max": float(c.norm(PETSc.NormType.NORM_INFINITY)),
+               "area_change": float(area), "load_total_error": float(load - gamma),
+               "dux_at_tip": float(self._profile().dux[np.argmin(np.abs(self.x))])}
+        c.destroy()
+        return out
+
+    # --- continuation -----------------------------------------------------------------------
+    def _newton(self, load: float) -> tuple[bool, dict]:
+        from petsc4py import PETSc
+
+        self.Gamma.value = load
+        x = _petsc_vec(self.w).copy()
+        self.snes.setConvergenceHistory(length=self.options.max_iterations + 1, reset=True)
+        t0 = time.perf_counter()
+        try:
+            self.snes.solve(None, x)
+            reason = self.snes.getConvergedReason()
+        except PETSc.Error as exc:
+            reason, err = -100, str(exc)
+        else:
+            err = None
+        self.info["timings"]["newton"] += time.perf_counter() - t0
+        residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
+        its = self.snes.getIterationNumber()
+        ok = reason > 0 and all(math.isfinite(r) for r in residuals)
+        if ok:
+            x.copy(_petsc_vec(self.w))
+            self.w.x.scatter_forward()
+        x.destroy()
+        rec = {"load": load, "iterations": its, "reason": int(reason), "residuals": residuals}
+        if err:
+            rec["error"] = err.splitlines()[0][:200]
+        return ok, rec
+
+    def continuation(self) -> list[dict]:
+        """Load steps from 0 to ``γ``; raises :class:`SolverError` when the increment falls
+        below ``min_step·γ`` (the last converged state is kept in ``self.w``)."""
+        o, gamma = self.options, self.params.gamma
+        steps: list[dict] = []
+        self.info["continuation"] = {"steps": steps, "failed_attempts": 0}
+        lam, inc = 0.0, o.first_step
+        prev = None  # (lam, vector) of the converged state before the current one
+        cur = _petsc_vec(self.w).copy()
+        while lam < 1.0:
+            target = min(1.0, lam + inc)
+            if prev is not None:  # secant predictor w = cur + (target − lam)/(lam − lam₀)(cur − w₀)
+                s = (target - lam) / (lam - prev[0])
+                vec = _petsc_vec(self.w)
+                cur.copy(vec)
+                vec.axpy(s, cur)
+                vec.axpy(-s, prev[1])
+                self.w.x.scatter_forward()
+            ok, rec = self._newton(target * gamma)
+            rec["increment"] = inc * gamma
+            if ok:
+                steps.append(rec)
+                if prev is None:
+                    prev = [lam, cur.copy()]
+                else:
+                    cur.copy(prev[1])
+                    prev[0] = lam
+                _petsc_vec(self.w).copy(cur)
+                lam = target
+                if rec["iterations"] <= o.easy_iterations:
+                    inc = min(1.0, inc * o.grow)
+            else:
+                self.info["continuation"]["failed_attempts"] += 1
+                self.info["continuation"].setdefault("failures", []).append(rec)
+                cur.copy(_petsc_vec(self.w))  # back to the last converged state
+                self.w.x.scatter_forward()
+                self.Gamma.value = lam * gamma
+                inc *= 0.5
+                if inc < o.min_step:
+                    self.info["continuation"]["reached_load"] = lam * gamma
+                    raise SolverError(
+                        f"finite-strain continuation failed: converged up to load step "
+                        f"{len(steps)} (gamma = {lam * gamma:.6g} of {gamma:g}); the increment "
+                        f"{inc * gamma:.3g} fell below [finite] min_step*gamma = "
+                        f"{o.min_step * gamma:.3g} (last attempt: SNES reason {rec['reason']}, "
+                        f"{rec['iterations']} iterations)", step=len(steps))
+        cur.destroy()
+        if prev is not None:
+            prev[1].destroy()
+        self.info["continuation"]["reached_load"] = gamma
+        self.info["continuation"]["load_steps"] = len(steps)
+        self.info["continuation"]["newton_iterations"] = sum(s["iterations"] for s in steps)
+        return steps
+
+    def run(self, start: dict | None = None) -> Iterator[tuple[float, Profile]]:
+        """``(inf, profile)`` of the static finite-strain ridge."""
+        if start is not None:
+            raise SolverError("the finite-strain static solve has no checkpoints to resume")
+        t_run = time.perf_counter()
+        writer = _DeformedFieldWriter(self) if self.fields_dir is not None and \
+            self.config.output.fields else None
+        try:
+            self.continuation()
+        except SolverError:
+            self.info["at_failure"] = self.measure()
+            if writer:
+                writer.write(math.inf)
+            raise
+        finally:
+            self.info["timings"]["run"] = time.perf_counter() - t_run
+        t0 = time.perf_counter()
+        prof = self._profile()
+        self.info["tip"] = m = self.measure()
+        self.info["tip_alpha"] = m["tip_alpha"]
+        self.info["neumann_residual"] = m["neumann_residual"]
+        self.info["timings"]["sample"] += time.perf_counter() - t0
+        if self.fem_options.check_finite and not prof.finite():
+            raise SolverError("non-finite displacement (NaN/inf) in the solution", 0, math.inf)
+        if writer:
+            writer.write(math.inf)
+        self.info["timings"]["run"] = time.perf_counter() - t_run
+        yield math.inf, prof
+
+
+class _DeformedFieldWriter:
+    """``u`` and ``p`` (P1) on the deformed mesh: the geometry is moved by the vertex values of
+    ``u`` for the write and moved back after it."""
+
+    def __init__(self, solver: FiniteStrainSolver):
+        from dolfinx import fem
+
+        self.solver = solver
+        mesh, W = solver.mesh, solver.W
+        self.V1 = _vector_p1(mesh)
+        self.Q, self._Q_to_W = W.sub(1).collapse()
+        self.V2, self._V_to_W = W.sub(0).collapse()
+        self.u2 = fem.Function(self.V2)
+        self.u = fem.Function(self.V1, name="u")
+        self.p = fem.Function(self.Q, name="p")
+        solver.fields_dir.mkdir(parents=True, exist_ok=True)
+
+    def write(self, t: float):
+        s = self.solver
+        mesh = s.mesh
+        self.u2.x.array[:] = s.w.x.array[self._V_to_W]
+        self.u.interpolate(self.u2)
+        self.p.x.array[:] = s.w.x.array[self._Q_to_W]
+        geom = mesh.geometry.dofmap.array.reshape(-1, 3)
+        dofs = self.V1.dofmap.list.array.reshape(-1, 3)
+        shift = np.zeros_like(mesh.geometry.x)
+        shift[geom.ravel(), :2] = self.u.x.array.reshape(-1, 2)[dofs.ravel()]
+        mesh.geometry.x[:] += shift
+        try:
+            for name, f in (("u", self.u), ("p", self.p)):
+                with _vtk_file(mesh.comm, s.fields_dir / f"{name}_deformed.pvd") as vtk:
+                    vtk.write_function(f, 1e30 if math.isinf(t) else t)
+        finally:
+            mesh.geometry.x[:] -= shift
+        s.info["fields"] = {"dir": str(s.fields_dir), "configuration": "deformed",
+                            "files": ["u_deformed.pvd", "p_deformed.pvd"]}

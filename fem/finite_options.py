@@ -33,7 +33,8 @@ class FiniteOptions:
                                    range=Range(1, 100))
     max_iterations: int = setting(25, "Newton iterations per load step before it is halved",
                                   range=Range(1, 1000))
-    rtol: float = setting(1e-10, "Newton: residual norm relative to the step's first",
+    rtol: float = setting(1e-10, "Newton: residual norm relative to the step's first, or to the norm "
+                          "of the full load vector",
                           range=Range(0.0, 1e-2))
     atol: float = setting(1e-12, "Newton: absolute residual norm", range=Range(0.0, 1e-2))
     line_search: str = setting("bt", "PETSc SNES line search", choices=("bt", "basic", "l2", "cp"))

@@ -43,7 +43,8 @@ Newton: PETSc SNES (``newtonls``, line search ``[finite] line_search = "bt"``, M
 mixed Taylor–Hood P2–P1 space; continuation in the load ``Γ`` from 0 to ``γ``: a first
 increment ``first_step·γ``, grown by ``grow`` after a step that took at most
 ``easy_iterations``, halved on a failed step (the state restored), and the secant predictor
-from the last two converged loads. Every step's iterations and residual norms go to
+from the last two converged loads. A step converges at ``rtol`` times its first residual or
+``rtol`` times the norm of the full load vector (whichever is reached first; ``atol`` floors it). Every step's iterations and residual norms go to
 ``summary.json`` (``solver_info.continuation``). A load increment below ``min_step·γ`` stops the
 run: :class:`ridge.solvers.SolverError` naming the last converged load (exit 1), the fields of
 that state written, its tip angle in ``solver_info``.
@@ -263,7 +264,18 @@ class FiniteStrainSolver:
         snes.setType("newtonls")
         snes.setFunction(self._snes_residual, self.b)
         snes.setJacobian(self._snes_jacobian, self.A)
-        snes.setTolerances(rtol=o.rtol, atol=o.atol, stol=0.0, max_it=o.max_iterations)
+        # the residual scale of the problem: the load vector at full γ (the residual of u = 0);
+        # a step's Newton stops at rtol of its own first residual OR rtol of this scale (a small
+        # increment starts near convergence: rtol of its first residual alone would sit below
+        # round-off, measured: steps stalling at 2e-12 with rtol·r₀ = 1e-13)
+        self.Gamma.value = p.gamma
+        _assemble_residual(self.b, self._R, self._J, self.bcs, _petsc_vec(w))
+        self.load_norm = float(self.b.norm())
+        self.Gamma.value = 0.0
+        atol = max(o.atol, o.rtol * self.load_norm)
+        self.info["newton_tolerances"] = {"rtol": o.rtol, "atol": atol,
+                                          "load_vector_norm": self.load_norm}
+        snes.setTolerances(rtol=o.rtol, atol=atol, stol=0.0, max_it=o.max_iterations)
         opts = PETSc.Options()
         opts[f"{prefix}snes_linesearch_type"] = o.line_search  # petsc4py 3.18: no getLineSearch
         ksp = snes.getKSP()

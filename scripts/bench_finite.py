@@ -1,0 +1,186 @@
+#!/usr/bin/env python
+"""Measure the finite-strain FEM's targets (issue 16); write ``results/finite/``.
+
+    .venv/bin/python scripts/bench_finite.py                  # everything
+    .venv/bin/python scripts/bench_finite.py --only small     # one part: small | time | tip
+
+1. ``small``: the small-load coefficient ``c`` of ``(u_f − u_l)/u_l ≈ c γ`` at the tip
+   (``u_y(0)``), finite against the linear FEM on the same mesh, where ``γ²/(8 G m) ≪ 1``;
+   at ``G = 1, m = 1e-2`` (test mesh) and the paper's ``G = 0.1, m = 1e-4`` (default mesh).
+   Static only: the finite-strain growth history is not built.
+2. ``time``: wall time of one static finite-strain solve at the default mesh (in process,
+   form cache warm, median of ``--repeat``), with its load steps and Newton iterations.
+3. ``tip``: ``tip_alpha`` against the vector Neumann angle ``asin(γ/2)`` as ``m → 0``
+   (``h_min = m/5``): de Pascalis et al.'s case ``G = 2.7, γ = 1.33`` and ``G = 1`` with
+   ``γ = 0.2, 0.6, 1.0``.
+
+Outputs: ``results/finite/bench.json`` (everything), ``tip_alpha.csv`` (the sequences),
+``small_load.csv``, ``tip_alpha.png``. Timings on a shared two-core machine are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from ridge.config import load_config  # noqa: E402
+from ridge.observables import surface_grid  # noqa: E402
+from ridge.output import CsvStream, save_figure, write_json  # noqa: E402
+from ridge.solvers import SolverError  # noqa: E402
+
+OUT = ROOT / "results" / "finite"
+FINITE = 'fem.kinematics="finite"'
+
+
+def solve(overrides):
+    from fem.solver import create
+
+    cfg = load_config(None, ['solver="fem"', 'case="static"'] + list(overrides))
+    p = cfg.params
+    x = surface_grid(p.L, p.m, cfg.output.probes, 10, cfg.x_lo)
+    t0 = time.perf_counter()
+    solver = create(cfg, x, None)
+    try:
+        (_, prof), = list(solver.run())
+        err = None
+    except SolverError as exc:
+        prof, err = None, str(exc)
+    return prof, solver, time.perf_counter() - t0, err
+
+
+def small_load(results):
+    rows = []
+    cases = {"G=1,m=1e-2 (test mesh)": ["G=1", "m=1e-2", "mesh.h_min=2e-3", "mesh.rate=0.4"],
+             "G=0.1,m=1e-4 (default mesh)": ["G=0.1", "m=1e-4"]}
+    out = {}
+    for name, base in cases.items():
+        gammas = [1e-3, 2e-3, 4e-3, 8e-3]
+        rel = []
+        for g in gammas:
+            lin, *_ = solve(base + [f"gamma={g}"])
+            fin, s, wall, err = solve(base + [FINITE, f"gamma={g}"])
+            i = lin.at(0.0)
+            r = (fin.uy[i] - lin.uy[i]) / lin.uy[i]
+            rel.append(r)
+            rows.append({"case": name, "gamma": g, "rel_diff_uy0": r, "coefficient": r / g})
+            print(f"small  {name:28s} γ = {g:g}: (u_f − u_l)/u_l = {r:.4e}  (/γ = {r / g:.4f})")
+        lg, lr = np.log(gammas), np.log(np.abs(rel))
+        order = float(np.polyfit(lg, lr, 1)[0])
+        # coefficient: the γ → 0 limit of r/γ, linear extrapolation of r/γ in γ
+        coef = np.polyfit(gammas, np.array(rel) / np.array(gammas), 1)
+        out[name] = {"gammas": gammas, "rel_diff": rel, "observed_order": order,
+                     "coefficient": float(coef[1]), "coefficient_slope": float(coef[0])}
+        print(f"small  {name}: order {order:.3f}, coefficient c = {coef[1]:.4f}")
+    results["small_load"] = {"static": out, "growth": "not built (finite-strain Zener missing)"}
+    table = CsvStream(OUT / "small_load.csv", ["case", "gamma", "rel_diff_uy0", "coefficient"])
+    table.write_many(rows)
+    table.close()
+
+
+def timing(results, repeat):
+    # default mesh (h_min = 2e-5 = m/5); γ²/(8Gm) = 3.1: a strained tip within reach
+    base = ["G=1", "gamma=0.05", "m=1e-4", FINITE]
+    solve(base)  # warm the form cache
+    walls, info = [], None
+    for _ in range(repeat):
+        _, s, wall, err = solve(base)
+        walls.append(wall)
+        info = s.info
+    results["timing"] = {"config": base, "walls": walls, "median": statistics.median(walls),
+                         "dofs": info["dofs"], "cells": info["cells"],
+                         "load_steps": len(info["continuation"]["steps"]),
+                         "newton_iterations": info["continuation"].get("newton_iterations"),
+                         "failed_attempts": info["continuation"]["failed_attempts"],
+                         "timings": info["timings"], "error": err}
+    print(f"time   static finite solve at the default mesh ({info['dofs']} DOFs): median "
+          f"{statistics.median(walls):.2f} s of {walls}")
+
+
+def tip_sequences(results, ms, only=None):
+    series = {"G=2.7,gamma=1.33 (de Pascalis)": ("2.7", "1.33"),
+              "G=1,gamma=0.2": ("1", "0.2"), "G=1,gamma=0.6": ("1", "0.6"),
+              "G=1,gamma=1.0": ("1", "1.0")}
+    rows, out = [], {}
+    if only:
+        series = {k: v for k, v in series.items() if any(o in k for o in only)}
+    for name, (G, g) in series.items():
+        seq = []
+        for m in ms:
+            # a failing continuation stops at an increment of 1e-2 γ (not 1e-4): minutes saved
+            prof, s, wall, err = solve([FINITE, f"G={G}", f"gamma={g}", f"m={m:g}",
+                                        f"mesh.h_min={m / 5:g}", "finite.min_step=1e-2",
+                                        "finite.max_iterations=15"])
+            tip = s.info.get("tip") or s.info.get("at_failure")
+            neumann = math.degrees(math.asin(float(g) / 2))
+            row = {"series": name, "m": m, "status": "ok" if err is None else "failed",
+                   "tip_alpha": tip["tip_alpha"], "neumann_alpha": neumann,
+                   "linear_alpha": tip["linear_alpha"],
+                   "rel_to_neumann": tip["tip_alpha"] / neumann - 1,
+                   "neumann_residual": tip["neumann_residual"], "dux_at_tip": tip["dux_at_tip"],
+                   "reached_load": s.info["continuation"].get("reached_load"),
+                   "load_steps": len(s.info["continuation"]["steps"]),
+                   "failed_attempts": s.info["continuation"]["failed_attempts"],
+                   "newton_iterations": sum(st["iterations"]
+                                            for st in s.info["continuation"]["steps"]),
+                   "dofs": s.info["dofs"], "wall": wall}
+            rows.append(row)
+            seq.append(row)
+            print(f"tip    {name:30s} m = {m:g}: {row['status']}, α = {row['tip_alpha']:.4f}° "
+                  f"(Neumann {neumann:.4f}°, rel {row['rel_to_neumann']:+.2e}), "
+                  f"{row['load_steps']} steps, {row['newton_iterations']} its, {wall:.1f} s")
+        out[name] = seq
+    results["tip_alpha"] = out
+    cols = list(rows[0])
+    table = CsvStream(OUT / "tip_alpha.csv", cols)
+    table.write_many(rows)
+    table.close()
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, seq in out.items():
+        ok = [r for r in seq if r["status"] == "ok"]
+        ax.loglog([r["m"] for r in ok], [abs(r["rel_to_neumann"]) for r in ok], "o-", label=name)
+    ax.axhline(0.01, color="k", lw=0.8, ls="--", label="1 %")
+    ax.set_xlabel("load width m/H")
+    ax.set_ylabel("|tip_alpha / asin(γ/2) − 1|")
+    ax.legend(fontsize=7)
+    save_figure(fig, OUT / "tip_alpha.png")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", choices=("small", "time", "tip"), action="append")
+    ap.add_argument("--series", nargs="+", help="tip: only these series (names as printed)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--ms", type=float, nargs="+", default=[3e-2, 1e-2, 3e-3, 1e-3])
+    args = ap.parse_args(argv)
+    parts = args.only or ["small", "time", "tip"]
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / "bench.json"
+    import json
+    results = json.loads(path.read_text()) if path.exists() else {}
+    if "small" in parts:
+        small_load(results)
+    if "time" in parts:
+        timing(results, args.repeat)
+    if "tip" in parts:
+        tip_sequences(results, args.ms, args.series)
+    results["note"] = "2 shared cores, other jobs running: timings under load"
+    write_json(path, results)
+
+
+if __name__ == "__main__":
+    main()

@@ -38,9 +38,9 @@ class FiniteOptions:
                           range=Range(0.0, 1e-2))
     atol: float = setting(1e-12, "Newton: absolute residual norm", range=Range(0.0, 1e-2))
     line_search: str = setting("bt", "PETSc SNES line search", choices=("bt", "basic", "l2", "cp"))
-    tip_distance: float = setting(5.0, "tip_alpha is the angle of the deformed surface at the "
-                                  "reference points X = ±tip_distance·m (outside the load)",
-                                  range=Range(0.5, 1e6))
+    tip_distance: float = setting(2.5, "tip_alpha is extrapolated to the tip from deformed "
+                                  "distances |x| >= tip_distance*m (outside the load)",
+                                  range=Range(0.5, 20.0))
 
     def __post_init__(self):
         if self.min_step > self.first_step:

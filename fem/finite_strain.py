@@ -52,12 +52,19 @@ that state written, its tip angle in ``solver_info``.
 Output, **in the deformed configuration**: the :class:`ridge.observables.Profile` keeps the
 reference abscissa ``x = X`` and the displacements ``u_x(X), u_y(X)`` (so the deformed profile is
 ``(X + u_x, u_y)``), but its ``slope`` is the slope ``dy/dx = ∂X u_y / (1 + ∂X u_x)`` of the
-deformed surface; ``dux = ∂X u_x``. ``tip_alpha``: the angle to the horizontal of each deformed
-side at the reference points ``X = ±d``, ``d = tip_distance·m`` (outside the Gaussian, whose
-weight there is ``e^{−d²/m²}``), ``atan |dy/dx|``, averaged over the two sides, in degrees; the
-vector Neumann residual ``γ − 2 γs sin α``. As ``m → 0`` the load region and ``d`` shrink while
-the elastocapillary length ``γs/G`` stays, so the measured angle converges to the angle of the
-deformed cone at the tip (the measured sequences are in ``scripts/bench_finite.py``). ParaView
+deformed surface; ``dux = ∂X u_x``. ``tip_alpha`` (degrees): the angle to the horizontal of
+the deformed surface, ``atan |dy/dx|``, averaged over the two sides, **extrapolated to the
+tip** from outside the load: sampled at the reference points ``X = ±k m``,
+``k = 2.5, 5, 10, 20, 40, 80``, the first three whose deformed distance ``|X + u_x|`` is at least
+``tip_distance·m`` (default 2.5 m: the Gaussian weight beyond is ``e^{−6.25}``; the tip region is
+compressed, so reference and deformed distances differ by up to 3×) are fitted exactly by
+``α(d) = α₀ + a d ln d + b d`` — the near-tip form of the slope of a layer with surface tension
+under a line force (from ``û_y = f̂/(2G|k| + γs k²)`` at large ``k``: ``−γ/(2γs) + O(x ln x)``) —
+and ``tip_alpha = α₀``. ``tip_alpha_raw`` is the plain angle at the first of those points.
+Measured (``scripts/bench_finite.py``, ``G = 1, γ = 0.2``): the raw angle at 5m is 19 %, 7.8 %,
+3.1 % below ``asin(γ/2)`` at ``m = 1e−2, 3e−3, 1e−3`` (the elastic bending ``O(G d ln d)``),
+the extrapolated one 0.35 % and 0.76 % at the first two. The vector Neumann residual is
+``γ − 2 γs sin(tip_alpha)``. ParaView
 fields (``u``, ``p`` in P1) on the deformed mesh.
 
 Cases: ``static`` only; growth and decay (the finite-strain Zener) are not built yet and are
@@ -80,7 +87,10 @@ from ridge.parameters import Case
 from ridge.schema import ConfigError
 from ridge.solvers import SolverError
 
-__all__ = ["create", "FiniteStrainSolver", "tip_angles"]
+__all__ = ["create", "FiniteStrainSolver", "tip_angles", "TIP_K"]
+
+#: reference distances (units of m) at which the tip angle is sampled
+TIP_K = (2.5, 5.0, 10.0, 20.0, 40.0, 80.0)
 
 
 # --- the version-dependent calls (dolfinx 0.5.2; fem/compat.py will take them) --------------
@@ -165,10 +175,10 @@ class FiniteStrainSolver:
         self.mesh_options = config.section("mesh")
         self.options = config.section("finite")
         self.fem_options = config.section("fem")
-        d = self.options.tip_distance * p.m
-        if d >= 0.25 * p.L:
-            raise ConfigError(f"[finite] tip_distance = {self.options.tip_distance:g}: must be in "
-                              f"[0.5, L/(4m)) = [0.5, {0.25 * p.L / p.m:g})")
+        if TIP_K[-1] * p.m >= 0.5 * p.L:
+            raise ConfigError(f"[load] m = {p.m:g}: the finite-strain tip measurement samples up "
+                              f"to {TIP_K[-1]:g} m; must be in (0, L/{2 * TIP_K[-1]:g}) = "
+                              f"(0, {0.5 * p.L / TIP_K[-1]:g})")
         mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
         from mpi4py import MPI
         self.comm = comm if comm is not None else MPI.COMM_WORLD
@@ -185,7 +195,8 @@ class FiniteStrainSolver:
             "element": "Taylor-Hood P2-P1", "load": o.load,
             "configuration": "deformed: profile (x + ux, uy); slope = dy/dx of the deformed "
                              "surface; x is the reference abscissa X",
-            "tip_alpha_measured_at": [-d, d],
+            "tip_alpha_measured": "extrapolated to the tip from |x| >= tip_distance*m "
+                                  "(fem.finite_strain docstring)",
             "warnings": list(mesh_warnings), "timings": {}, "mpi_ranks": self.comm.size}
         self._setup()
         self.info["timings"]["setup"] = time.perf_counter() - t_start
@@ -288,9 +299,10 @@ class FiniteStrainSolver:
         self.snes = snes
 
         t0 = time.perf_counter()
-        d = self.options.tip_distance * p.m
         self.sampler = TopSampler(W, facet_tags, groups["top"], self.x, self.fem_options.slope)
-        self.tip_sampler = TopSampler(W, facet_tags, groups["top"], np.array([-d, d]),
+        k = np.array(TIP_K) * p.m
+        self._tip_x = np.concatenate([-k[::-1], k])
+        self.tip_sampler = TopSampler(W, facet_tags, groups["top"], self._tip_x,
                                       self.fem_options.slope)
         T["sampler"] = time.perf_counter() - t0
         for key in ("newton", "sample"):
@@ -321,15 +333,26 @@ class FiniteStrainSolver:
         from petsc4py import PETSc
 
         s = self.tip_sampler.sample(self.w.x.array)
+        n = len(TIP_K)
         dydx = s["slope"] / (1.0 + s["dux"])
-        a_l, a_r, alpha = tip_angles(dydx[0], dydx[1])
+        left, right = dydx[:n][::-1], dydx[n:]  # both ordered by k
+        alpha = np.array([tip_angles(a, b)[2] for a, b in zip(left, right)])
+        dist = np.abs(self._tip_x[n:] + s["ux"][n:])
+        use = np.flatnonzero(dist >= self.options.tip_distance * self.params.m)[:3]
+        if len(use) < 3:
+            raise SolverError("tip_alpha: fewer than three sample points outside the load")
+        d = dist[use]
+        coef = np.linalg.solve(np.column_stack([np.ones(3), d * np.log(d), d]), alpha[use])
+        a_l, a_r, raw = tip_angles(left[use[0]], right[use[0]])
+        alpha = float(coef[0])
         gamma = float(self.Gamma.value)
         c = fpetsc.assemble_vector(self._constraint)
         c.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         area = self.comm.allreduce(fem.assemble_scalar(self._area_change))
         load = self.comm.allreduce(fem.assemble_scalar(self._load_total))
         # only the pressure rows of c are the constraint; its u rows are zero (q-only form)
-        out = {"load": gamma, "tip_alpha": alpha, "tip_alpha_left": a_l, "tip_alpha_right": a_r,
+        out = {"load": gamma, "tip_alpha": alpha, "tip_alpha_raw": raw,
+               "tip_alpha_raw_at": float(d[0]), "tip_alpha_left": a_l, "tip_alpha_right": a_r,
                "neumann_residual": gamma - 2.0 * math.sin(math.radians(alpha)),
                "neumann_alpha": math.degrees(math.asin(gamma / 2)) if gamma < 2 else math.nan,
                "linear_alpha": math.degrees(math.atan(gamma / 2)),
@@ -431,7 +454,10 @@ class FiniteStrainSolver:
         try:
             self.continuation()
         except SolverError:
-            self.info["at_failure"] = self.measure()
+            try:
+                self.info["at_failure"] = self.measure()
+            except SolverError as exc:  # the state is kept; only its tip angle is undefined
+                self.info["at_failure"] = {"error": str(exc)}
             if writer:
                 writer.write(math.inf)
             raise

@@ -124,10 +124,13 @@ def tip_sequences(results, ms, only=None):
             tip = s.info.get("tip") or s.info.get("at_failure")
             neumann = math.degrees(math.asin(float(g) / 2))
             row = {"series": name, "m": m, "status": "ok" if err is None else "failed",
-                   "tip_alpha": tip["tip_alpha"], "neumann_alpha": neumann,
-                   "linear_alpha": tip["linear_alpha"],
-                   "rel_to_neumann": tip["tip_alpha"] / neumann - 1,
-                   "neumann_residual": tip["neumann_residual"], "dux_at_tip": tip["dux_at_tip"],
+                   "tip_alpha": tip.get("tip_alpha", math.nan),
+                   "tip_alpha_raw": tip.get("tip_alpha_raw", math.nan), "neumann_alpha": neumann,
+                   "linear_alpha": math.degrees(math.atan(float(g) / 2)),
+                   "rel_to_neumann": tip.get("tip_alpha", math.nan) / neumann - 1,
+                   "raw_rel_to_neumann": tip.get("tip_alpha_raw", math.nan) / neumann - 1,
+                   "neumann_residual": tip.get("neumann_residual", math.nan),
+                   "dux_at_tip": tip.get("dux_at_tip", math.nan),
                    "reached_load": s.info["continuation"].get("reached_load"),
                    "load_steps": len(s.info["continuation"]["steps"]),
                    "failed_attempts": s.info["continuation"]["failed_attempts"],
@@ -136,8 +139,10 @@ def tip_sequences(results, ms, only=None):
                    "dofs": s.info["dofs"], "wall": wall}
             rows.append(row)
             seq.append(row)
-            print(f"tip    {name:30s} m = {m:g}: {row['status']}, α = {row['tip_alpha']:.4f}° "
-                  f"(Neumann {neumann:.4f}°, rel {row['rel_to_neumann']:+.2e}), "
+            print(f"tip    {name:30s} m = {m:g}: {row['status']} (load {row['reached_load']:.4g}), "
+                  f"α = {row['tip_alpha']:.4f}° (Neumann {neumann:.4f}°, rel "
+                  f"{row['rel_to_neumann']:+.2e}; raw {row['raw_rel_to_neumann']:+.2e}; linear "
+                  f"{row['linear_alpha']:.4f}°), "
                   f"{row['load_steps']} steps, {row['newton_iterations']} its, {wall:.1f} s")
         out[name] = seq
     results["tip_alpha"] = out
@@ -152,10 +157,13 @@ def tip_sequences(results, ms, only=None):
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, seq in out.items():
         ok = [r for r in seq if r["status"] == "ok"]
-        ax.loglog([r["m"] for r in ok], [abs(r["rel_to_neumann"]) for r in ok], "o-", label=name)
+        lines = ax.loglog([r["m"] for r in ok], [abs(r["rel_to_neumann"]) for r in ok], "o-",
+                          label=name)
+        ax.loglog([r["m"] for r in ok], [abs(r["raw_rel_to_neumann"]) for r in ok], ":",
+                  color=lines[0].get_color())
     ax.axhline(0.01, color="k", lw=0.8, ls="--", label="1 %")
     ax.set_xlabel("load width m/H")
-    ax.set_ylabel("|tip_alpha / asin(γ/2) − 1|")
+    ax.set_ylabel("|tip_alpha / asin(γ/2) − 1|  (dotted: raw angle)")
     ax.legend(fontsize=7)
     save_figure(fig, OUT / "tip_alpha.png")
 
@@ -165,7 +173,7 @@ def main(argv=None):
     ap.add_argument("--only", choices=("small", "time", "tip"), action="append")
     ap.add_argument("--series", nargs="+", help="tip: only these series (names as printed)")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--ms", type=float, nargs="+", default=[3e-2, 1e-2, 3e-3, 1e-3])
+    ap.add_argument("--ms", type=float, nargs="+", default=[1e-1, 3e-2, 1e-2, 3e-3, 1e-3])
     args = ap.parse_args(argv)
     parts = args.only or ["small", "time", "tip"]
     OUT.mkdir(parents=True, exist_ok=True)

@@ -2,9 +2,8 @@
 
 Each test asserts a number that could be wrong: the linear FEM as the small-load limit (with the
 observed order 1 of the difference), Newton's observed quadratic order, the area identity of
-``J = 1`` (``q = 1`` lies in the P1 pressure space), serial = ``mpirun -n 2``, and the
-failure policy. Not here (not reached, see fem/README.md): the vector Neumann angle at a large
-load, which needs ``γ²/(8 G m) ≫ 1`` at the tip.
+``J = 1`` (``q = 1`` lies in the P1 pressure space), serial = ``mpirun -n 2``, the vector
+Neumann angle at a large load (beyond linear theory's), and the failure policy.
 
 Test mesh (fast): ``G = 1, m = 1e-2, h_min = 2e-3, rate = 0.4`` (3623 DOFs), where
 ``γ²/(8 G m) ≪ 1`` for the small loads.
@@ -55,11 +54,13 @@ def test_small_load_tends_to_linear_with_order_one():
         rel.append((fin.uy[i] - lin.uy[i]) / lin.uy[i])
         # the whole profile too: the slope within the same O(γ) relative band
         j = lin.at(0.01)
-        assert abs(fin.slope[j] / lin.slope[j] - 1) < 20 * g
+        assert abs(fin.slope[j] / lin.slope[j] - 1) < 0.1 * g  # measured 0.032 γ, 0.037 γ
     order = math.log(abs(rel[1] / rel[0])) / math.log(gammas[1] / gammas[0])
     # O(γ²) remainder of a relative O(γ) difference: measured order 1.00; 0.05 allows γ ≤ 4e-3
     assert abs(order - 1.0) < 0.05, (rel, order)
-    assert abs(rel[0]) < 5 * gammas[0]  # coefficient measured ≈ 1.2 (scripts/bench_finite.py)
+    # the coefficient c of (u_f − u_l)/u_l ≈ c γ: measured 0.0175 here (scripts/bench_finite.py);
+    # it is a difference of two solutions, so a sign error or a wrong term would make it O(1)
+    assert 0.01 < rel[0] / gammas[0] < 0.03
 
 
 def test_newton_converges_quadratically():
@@ -85,6 +86,22 @@ def test_incompressibility_to_solver_precision():
     assert abs(tip["area_change"]) < 1e-12  # area L·1 = 50: relative 2e-14, round-off
     # and J − 1 is not zero for free: the tip is strained (γ²/(8Gm) = 1.1)
     assert tip["dux_at_tip"] < -0.05
+
+
+def test_vector_neumann_beats_linear_theory_at_large_gamma():
+    """γ = 0.6, G = 1, m = 1e-2: the deformed tip angle approaches ``asin(γ/2)`` = 17.46°
+    and lies above linear theory's ``atan(γ/2)`` = 16.70°, which it cannot reach by accident:
+    the raw angle at 5 m is 19 % lower."""
+    _, s = solve(FINITE + ["gamma=0.6"])
+    tip = s.info["tip"]
+    neumann, linear = math.degrees(math.asin(0.3)), math.degrees(math.atan(0.3))
+    # m → 0 sequence (scripts/bench_finite.py, h_min = m/5): −19 %, −6.4 %, −1.9 % at
+    # m = 0.1, 0.03, 0.01 (order ≈ 1 in m); measured −2.0 % on this test mesh (rate 0.4)
+    assert abs(tip["tip_alpha"] / neumann - 1) < 0.03, tip
+    assert tip["tip_alpha"] > linear * 1.01, tip  # linear theory is 4.3 % below Neumann
+    assert abs(tip["neumann_residual"]) < 2 * 0.03 * 0.6, tip  # γ − 2 sin α, same band
+    # the two sides (raw angles): equal up to the mesh's asymmetry (measured 1.5e-3°, 1e-4)
+    assert abs(tip["tip_alpha_left"] - tip["tip_alpha_right"]) < 5e-4 * tip["tip_alpha_raw"]
 
 
 def _cli(args, **kw):

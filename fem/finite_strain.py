@@ -87,40 +87,16 @@ from ridge.parameters import Case
 from ridge.schema import ConfigError
 from ridge.solvers import SolverError
 
+from . import compat
+
 __all__ = ["create", "FiniteStrainSolver", "tip_angles", "TIP_K"]
 
 #: reference distances (units of m) at which the tip angle is sampled
 TIP_K = (2.5, 5.0, 10.0, 20.0, 40.0, 80.0)
 
 
-# --- the version-dependent calls (dolfinx 0.5.2; fem/compat.py will take them) --------------
-def _mixed_space(mesh):
-    """Taylor–Hood P2–P1 on ``mesh``."""
-    import ufl
-    from dolfinx import fem
-
-    cell = mesh.ufl_cell()
-    return fem.FunctionSpace(mesh, ufl.MixedElement([ufl.VectorElement("Lagrange", cell, 2),
-                                                     ufl.FiniteElement("Lagrange", cell, 1)]))
-
-
-def _vector_p1(mesh):
-    from dolfinx import fem
-
-    return fem.VectorFunctionSpace(mesh, ("Lagrange", 1))
-
-
-def _petsc_vec(f):
-    """The PETSc vector of a dolfinx Function."""
-    return f.vector
-
-
-def _vtk_file(comm, path: Path):
-    from dolfinx import io
-
-    return io.VTKFile(comm, str(path), "w")
-
-
+# --- version-dependent calls go through fem.compat; the residual assembly below uses only
+# positional arguments of apply_lifting / set_bc (their keyword names changed after 0.5) ------
 def _assemble_residual(b, form, jac_form, bcs, x):
     """``b = R(x)`` with the Dirichlet rows ``x − g`` (Newton on the full vector)."""
     import dolfinx.fem.petsc as fpetsc
@@ -129,16 +105,16 @@ def _assemble_residual(b, form, jac_form, bcs, x):
     with b.localForm() as loc:
         loc.set(0.0)
     fpetsc.assemble_vector(b, form)
-    fpetsc.apply_lifting(b, [jac_form], bcs=[bcs], x0=[x], scale=-1.0)
+    fpetsc.apply_lifting(b, [jac_form], [bcs], [x], -1.0)
     b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
     fpetsc.set_bc(b, bcs, x, -1.0)
 
 
 def _assemble_jacobian(A, form, bcs):
-    import dolfinx.fem.petsc as fpetsc
+    from . import compat
 
     A.zeroEntries()
-    fpetsc.assemble_matrix(A, form, bcs=bcs)
+    compat.assemble_matrix(A, form, bcs=bcs, diagonal=1.0)
     A.assemble()
 
 
@@ -220,9 +196,9 @@ class FiniteStrainSolver:
         self.info["cells"] = minfo["cells"]
 
         t0 = time.perf_counter()
-        W = _mixed_space(mesh)
+        W = compat.taylor_hood_space(mesh, 2)
         self.W = W
-        V, _ = W.sub(0).collapse()
+        V, _ = compat.collapse(W.sub(0))
         self.info["dofs"] = int(W.dofmap.index_map.size_global * W.dofmap.index_map_bs)
         fdim = mesh.topology.dim - 1
         clamped = np.concatenate([facet_tags.indices[facet_tags.values == groups[g]]
@@ -268,7 +244,7 @@ class FiniteStrainSolver:
         T["forms"] = time.perf_counter() - t0
 
         self.A = fpetsc.create_matrix(self._J)
-        self.b = fpetsc.create_vector(self._R)
+        self.b = compat.create_vector(W)
         snes = PETSc.SNES().create(self.comm)
         prefix = f"ridge_finite_{id(self)}_"
         snes.setOptionsPrefix(prefix)
@@ -280,7 +256,7 @@ class FiniteStrainSolver:
         # increment starts near convergence: rtol of its first residual alone would sit below
         # round-off, measured: steps stalling at 2e-12 with rtol·r₀ = 1e-13)
         self.Gamma.value = p.gamma
-        _assemble_residual(self.b, self._R, self._J, self.bcs, _petsc_vec(w))
+        _assemble_residual(self.b, self._R, self._J, self.bcs, compat.petsc_vec(w))
         self.load_norm = float(self.b.norm())
         self.Gamma.value = 0.0
         atol = max(o.atol, o.rtol * self.load_norm)
@@ -313,7 +289,7 @@ class FiniteStrainSolver:
         from petsc4py import PETSc
 
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        x.copy(_petsc_vec(self.w))
+        x.copy(compat.petsc_vec(self.w))
         self.w.x.scatter_forward()
         _assemble_residual(b, self._R, self._J, self.bcs, x)
 
@@ -367,7 +343,7 @@ class FiniteStrainSolver:
         from petsc4py import PETSc
 
         self.Gamma.value = load
-        x = _petsc_vec(self.w).copy()
+        x = compat.petsc_vec(self.w).copy()
         self.snes.setConvergenceHistory(length=self.options.max_iterations + 1, reset=True)
         t0 = time.perf_counter()
         try:
@@ -382,7 +358,7 @@ class FiniteStrainSolver:
         its = self.snes.getIterationNumber()
         ok = reason > 0 and all(math.isfinite(r) for r in residuals)
         if ok:
-            x.copy(_petsc_vec(self.w))
+            x.copy(compat.petsc_vec(self.w))
             self.w.x.scatter_forward()
         x.destroy()
         rec = {"load": load, "iterations": its, "reason": int(reason), "residuals": residuals}
@@ -398,12 +374,12 @@ class FiniteStrainSolver:
         self.info["continuation"] = {"steps": steps, "failed_attempts": 0}
         lam, inc = 0.0, o.first_step
         prev = None  # (lam, vector) of the converged state before the current one
-        cur = _petsc_vec(self.w).copy()
+        cur = compat.petsc_vec(self.w).copy()
         while lam < 1.0:
             target = min(1.0, lam + inc)
             if prev is not None:  # secant predictor w = cur + (target − lam)/(lam − lam₀)(cur − w₀)
                 s = (target - lam) / (lam - prev[0])
-                vec = _petsc_vec(self.w)
+                vec = compat.petsc_vec(self.w)
                 cur.copy(vec)
                 vec.axpy(s, cur)
                 vec.axpy(-s, prev[1])
@@ -417,14 +393,14 @@ class FiniteStrainSolver:
                 else:
                     cur.copy(prev[1])
                     prev[0] = lam
-                _petsc_vec(self.w).copy(cur)
+                compat.petsc_vec(self.w).copy(cur)
                 lam = target
                 if rec["iterations"] <= o.easy_iterations:
                     inc = min(1.0, inc * o.grow)
             else:
                 self.info["continuation"]["failed_attempts"] += 1
                 self.info["continuation"].setdefault("failures", []).append(rec)
-                cur.copy(_petsc_vec(self.w))  # back to the last converged state
+                cur.copy(compat.petsc_vec(self.w))  # back to the last converged state
                 self.w.x.scatter_forward()
                 self.Gamma.value = lam * gamma
                 inc *= 0.5
@@ -479,20 +455,24 @@ class FiniteStrainSolver:
 
 class _DeformedFieldWriter:
     """``u`` and ``p`` (P1) on the deformed mesh: the geometry is moved by the vertex values of
-    ``u`` for the write and moved back after it."""
+    ``u`` for the write and moved back after it (files through :func:`fem.compat.field_writer`:
+    ``.pvd`` or ``.bp`` by what dolfinx has)."""
 
     def __init__(self, solver: FiniteStrainSolver):
         from dolfinx import fem
 
         self.solver = solver
         mesh, W = solver.mesh, solver.W
-        self.V1 = _vector_p1(mesh)
-        self.Q, self._Q_to_W = W.sub(1).collapse()
-        self.V2, self._V_to_W = W.sub(0).collapse()
+        self.V1 = compat.vector_space(mesh, "Lagrange", 1)
+        self.Q, self._Q_to_W = compat.collapse(W.sub(1))
+        self.V2, self._V_to_W = compat.collapse(W.sub(0))
         self.u2 = fem.Function(self.V2)
         self.u = fem.Function(self.V1, name="u")
         self.p = fem.Function(self.Q, name="p")
         solver.fields_dir.mkdir(parents=True, exist_ok=True)
+        geom = compat.geometry_dofmap(mesh)
+        dofs = np.array([self.V1.dofmap.cell_dofs(c) for c in range(len(geom))])
+        self._geom, self._dofs = geom.ravel(), dofs.ravel()
 
     def write(self, t: float):
         s = self.solver
@@ -500,16 +480,17 @@ class _DeformedFieldWriter:
         self.u2.x.array[:] = s.w.x.array[self._V_to_W]
         self.u.interpolate(self.u2)
         self.p.x.array[:] = s.w.x.array[self._Q_to_W]
-        geom = mesh.geometry.dofmap.array.reshape(-1, 3)
-        dofs = self.V1.dofmap.list.array.reshape(-1, 3)
         shift = np.zeros_like(mesh.geometry.x)
-        shift[geom.ravel(), :2] = self.u.x.array.reshape(-1, 2)[dofs.ravel()]
+        shift[self._geom, :2] = self.u.x.array.reshape(-1, 2)[self._dofs]
         mesh.geometry.x[:] += shift
+        files = []
         try:
-            for name, f in (("u", self.u), ("p", self.p)):
-                with _vtk_file(mesh.comm, s.fields_dir / f"{name}_deformed.pvd") as vtk:
-                    vtk.write_function(f, 1e30 if math.isinf(t) else t)
+            for name, f in (("u_deformed", self.u), ("p_deformed", self.p)):
+                w = compat.field_writer(mesh.comm, s.fields_dir, name, [f])
+                w.write(t)
+                w.close()
+                files.append(w.path.name)
         finally:
             mesh.geometry.x[:] -= shift
         s.info["fields"] = {"dir": str(s.fields_dir), "configuration": "deformed",
-                            "files": ["u_deformed.pvd", "p_deformed.pvd"]}
+                            "files": files}

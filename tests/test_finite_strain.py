@@ -128,7 +128,9 @@ def test_failed_continuation_exits_one_and_keeps_its_state(tmp_path):
     assert summary["status"] == "failed"
     cont = summary["solver_info"]["continuation"]
     assert cont["reached_load"] == 0.0 and cont["failed_attempts"] == 1  # 0.5 γ, halved to 0.25 γ < min_step
-    assert (out / "fields" / "u_deformed.pvd").is_file()  # the last converged state (here 0)
+    # the fields of the last converged state (here the unloaded one), .pvd or .bp
+    files = summary["solver_info"]["fields"]["files"]
+    assert len(files) == 2 and all((out / "fields" / f).exists() for f in files)
 
 
 @pytest.mark.parametrize("bad, key", [(['case="growth"'], "case"),

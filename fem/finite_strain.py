@@ -96,16 +96,17 @@ TIP_K = (2.5, 5.0, 10.0, 20.0, 40.0, 80.0)
 
 
 # --- version-dependent calls go through fem.compat; the residual assembly below uses only
-# positional arguments of apply_lifting / set_bc (their keyword names changed after 0.5) ------
+# positional arguments of set_bc (its keyword names changed after 0.5) ----------------------
 def _assemble_residual(b, form, jac_form, bcs, x):
-    """``b = R(x)`` with the Dirichlet rows ``x − g`` (Newton on the full vector)."""
+    """``b = R(x)`` with the Dirichlet rows ``x − g`` (Newton on the full vector). No lifting:
+    ``g = 0`` and every iterate has ``x = g`` on those DOFs (identity rows in the Jacobian), so
+    the lifting term ``A (g − x)`` vanishes; it would cost one more assembly per residual."""
     import dolfinx.fem.petsc as fpetsc
     from petsc4py import PETSc
 
     with b.localForm() as loc:
         loc.set(0.0)
     fpetsc.assemble_vector(b, form)
-    fpetsc.apply_lifting(b, [jac_form], [bcs], [x], -1.0)
     b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
     fpetsc.set_bc(b, bcs, x, -1.0)
 

@@ -67,6 +67,14 @@ the extrapolated one 0.35 % and 0.76 % at the first two. The vector Neumann resi
 ``γ − 2 γs sin(tip_alpha)``. ParaView
 fields (``u``, ``p`` in P1) on the deformed mesh.
 
+Pre-stretch (``[material] prestretch = λ``, Masurel et al., *PRL* 122, 248004 (2019),
+DOI 10.1103/PhysRevLett.122.248004): the mesh is the layer after a uniform plane-strain stretch
+``F₀ = diag(λ, 1/λ)`` along ``x`` (its length ``L`` and thickness 1 are the stretched ones), and
+``F = (I + ∇u) F₀`` in the energy. That state is in equilibrium with a traction-free top when
+``p₀ = G (λ⁻² − 1)`` (``σ = G(F₀F₀ᵀ − I) − p₀ I``: ``σ_yy = 0``, ``σ_xx = G(λ² − λ⁻²)`` held by the
+clamped ends), Newton's starting point. The surface energy is ``γs`` per unit current length
+(no Shuttleworth effect). The linear solvers refuse ``λ ≠ 1`` (:mod:`ridge.config`).
+
 Cases: ``static`` only; growth and decay (the finite-strain Zener) are not built yet and are
 refused with a one-line :class:`ridge.schema.ConfigError`.
 """
@@ -216,10 +224,15 @@ class FiniteStrainSolver:
         ds_top = ds(groups["top"])
         ds_load = ds(groups["top"], metadata={"quadrature_degree": self.fem_options.load_quadrature})
         I = ufl.Identity(2)
-        F = I + ufl.grad(u)
-        J = ufl.det(F)
+        lam = p.prestretch
+        # the mesh is the pre-stretched layer; F maps the unstretched material to the current
+        # state: F = (I + ∇u) F₀, F₀ = diag(λ, 1/λ) (det F₀ = 1: J = det(I + ∇u))
+        F0 = ufl.as_matrix([[lam, 0.0], [0.0, 1.0 / lam]])
+        Fu = I + ufl.grad(u)
+        F = Fu * F0
+        J = ufl.det(Fu)
         G = fem.Constant(mesh, PETSc.ScalarType(p.G))
-        Fx = F[:, 0]  # F e_x: the deformed tangent of the top, per unit reference length
+        Fx = Fu[:, 0]  # the deformed tangent of the top, per unit (stretched) mesh length
         # Π: neo-Hookean (−G ln J: zero stress at F = I) + multiplier of J = 1 + surface
         # energy (γs = 1)
         energy = (0.5 * G * (ufl.tr(F.T * F) - 2 - 2 * ufl.ln(J)) - pr * (J - 1)) * ufl.dx \
@@ -234,6 +247,7 @@ class FiniteStrainSolver:
             xd = X[0] + u[0]
             force = self.Gamma * norm * ufl.exp(-(xd / p.m) ** 2) * (1 + ufl.Dx(u[0], 0))
         residual = residual - force * v[1] * ds_load
+        self._load_form = fem.form(force * v[1] * ds_load)
         jacobian = ufl.derivative(residual, w, ufl.TrialFunction(W))
         self._R = fem.form(residual)
         self._J = fem.form(jacobian)
@@ -244,6 +258,13 @@ class FiniteStrainSolver:
         self._load_total = fem.form(force * ds_load)
         T["forms"] = time.perf_counter() - t0
 
+        # the pre-stretched state: σ = G (F₀F₀ᵀ − I) − p₀ I, traction-free top (σ_yy = 0)
+        # gives p₀ = G (λ⁻² − 1); σ_xx = G (λ² − λ⁻²) is carried by the clamped ends
+        self.p0 = p.G * (lam ** -2 - 1.0)
+        _, Q_to_W = compat.collapse(W.sub(1))
+        w.x.array[Q_to_W] = self.p0
+        self.info["prestretch"] = {"lambda": lam, "p0": self.p0,
+                                   "sigma_xx": p.G * (lam ** 2 - lam ** -2)}
         self.A = fpetsc.create_matrix(self._J)
         self.b = compat.create_vector(W)
         snes = PETSc.SNES().create(self.comm)
@@ -257,8 +278,17 @@ class FiniteStrainSolver:
         # increment starts near convergence: rtol of its first residual alone would sit below
         # round-off, measured: steps stalling at 2e-12 with rtol·r₀ = 1e-13)
         self.Gamma.value = p.gamma
-        _assemble_residual(self.b, self._R, self._J, self.bcs, compat.petsc_vec(w))
-        self.load_norm = float(self.b.norm())
+        w0 = compat.petsc_vec(w).copy()
+        compat.petsc_vec(w).set(0.0)  # the load vector: the load form at u = 0
+        self.w.x.scatter_forward()
+        lv = fpetsc.assemble_vector(self._load_form)
+        lv.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fpetsc.set_bc(lv, self.bcs)
+        self.load_norm = float(lv.norm())
+        lv.destroy()
+        w0.copy(compat.petsc_vec(w))
+        w0.destroy()
+        self.w.x.scatter_forward()
         self.Gamma.value = 0.0
         atol = max(o.atol, o.rtol * self.load_norm)
         self.info["newton_tolerances"] = {"rtol": o.rtol, "atol": atol,

@@ -163,6 +163,12 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
         if name in raw or name in SOLVER_SECTIONS[solver]:
             sections[name] = parse_section(_load_class(SECTION_CLASSES[name]), name, raw.get(name))
 
+    if params.prestretch != 1.0 and not (solver == "fem" and
+                                         sections["fem"].kinematics == "finite"):
+        raise ConfigError(f"[material] prestretch = {params.prestretch:g}: must be 1 unless "
+                          "solver = \"fem\" with [fem] kinematics = \"finite\" (the linear "
+                          "solvers have no pre-stretch)")
+
     sweep = {}
     table = raw.get("sweep", {})
     if not isinstance(table, dict):

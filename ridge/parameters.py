@@ -22,7 +22,7 @@ import warnings
 from dataclasses import dataclass
 from enum import Enum
 
-from .schema import POSITIVE, ConfigError, check_value, setting
+from .schema import POSITIVE, ConfigError, Range, check_value, setting
 
 __all__ = ["Case", "Parameters", "PhysicsWarning", "SECTION_OF"]
 
@@ -43,7 +43,8 @@ class PhysicsWarning(UserWarning):
 
 
 #: The config section each parameter is read from.
-SECTION_OF = {"G": "material", "G1": "material", "gamma": "load", "m": "load", "L": "geometry"}
+SECTION_OF = {"G": "material", "G1": "material", "gamma": "load", "m": "load", "L": "geometry",
+              "prestretch": "material"}
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,9 @@ class Parameters:
     gamma: float = setting(0.2, "liquid surface tension γ/γs (line-force strength)", range=POSITIVE)
     m: float = setting(1e-4, "width m/H of the Gaussian load; must be < L", range=POSITIVE)
     L: float = setting(50.0, "layer length L/H", range=POSITIVE)
+    prestretch: float = setting(1.0, "uniform in-plane stretch λ along x of the layer before the "
+                                "load (finite-strain FEM only; L and H = 1 are the stretched "
+                                "sizes)", range=Range(0.25, 4.0))
 
     def __post_init__(self):
         for f in dataclasses.fields(self):

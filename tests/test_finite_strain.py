@@ -104,6 +104,28 @@ def test_vector_neumann_beats_linear_theory_at_large_gamma():
     assert abs(tip["tip_alpha_left"] - tip["tip_alpha_right"]) < 5e-4 * tip["tip_alpha_raw"]
 
 
+def test_prestretched_layer_is_in_equilibrium_before_the_load():
+    """``[material] prestretch = λ``: at ``Γ = 0`` the uniform pre-stretch with the pressure
+    ``p₀ = G (λ⁻² − 1)`` has zero residual (traction-free top, uniform stress); with ``p = 0``
+    instead the top carries ``σ_yy = G (λ⁻² − 1)`` and the residual is O(G)."""
+    from fem import compat
+    from fem.finite_strain import _assemble_residual
+    from fem.solver import create
+
+    cfg = load_config(None, SMALL + FINITE + ["material.prestretch=1.5", "gamma=0.1"])
+    x = surface_grid(cfg.params.L, cfg.params.m, (), 4, cfg.x_lo)
+    s = create(cfg, x, None)
+    vec = compat.petsc_vec(s.w)
+    _assemble_residual(s.b, s._R, s._J, s.bcs, vec)
+    at_p0 = s.b.norm()
+    _, q_to_w = compat.collapse(s.W.sub(1))
+    s.w.x.array[q_to_w] = 0.0
+    _assemble_residual(s.b, s._R, s._J, s.bcs, vec)
+    at_zero = s.b.norm()
+    assert at_p0 < 1e-12 * at_zero, (at_p0, at_zero)  # round-off of a uniform stress
+    assert at_zero > 0.1 * abs(cfg.params.G * (1.5 ** -2 - 1))  # the top traction is there
+
+
 def _cli(args, **kw):
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "ridge", *args], cwd=ROOT, env=env,
@@ -134,6 +156,8 @@ def test_failed_continuation_exits_one_and_keeps_its_state(tmp_path):
 
 
 @pytest.mark.parametrize("bad, key", [(['case="growth"'], "case"),
+                                      (['fem.kinematics="linear"', "material.prestretch=2"],
+                                       "[material] prestretch"),
                                       (["finite.first_step=0"], "[finite] first_step"),
                                       (['finite.load="follower"'], "[finite] load")])
 def test_bad_input_exits_two_writes_nothing(tmp_path, bad, key):

@@ -15,7 +15,12 @@
    ``γ = 0.2, 0.6, 1.0``.
 
 Outputs: ``results/finite/bench.json`` (everything), ``tip_alpha.csv`` (the sequences),
-``small_load.csv``, ``tip_alpha.png``. Timings on a shared two-core machine are noisy.
+``small_load.csv``, ``tip_alpha.png``, ``prestretch.csv``. Timings on a shared two-core machine
+are noisy.
+
+4. ``prestretch``: ``tip_alpha`` at ``λ = 1, 1.5, 2`` (``G = 1, γ = 0.6``, m = 0.03, 0.01), the
+   departure from ``asin(γ/2)``. Masurel et al. (PRL 122, 248004 (2019)) is not compared: their
+   prediction for the tip angle under stretch is not in this repository and was not derived here.
 """
 
 from __future__ import annotations
@@ -168,14 +173,36 @@ def tip_sequences(results, ms, only=None):
     save_figure(fig, OUT / "tip_alpha.png")
 
 
+def prestretch(results):
+    rows = []
+    for m in (3e-2, 1e-2):
+        for lam in (1.0, 1.5, 2.0):
+            prof, s, wall, err = solve([FINITE, "G=1", "gamma=0.6", f"m={m:g}",
+                                        f"mesh.h_min={m / 5:g}", f"material.prestretch={lam}"])
+            tip = s.info.get("tip") or s.info.get("at_failure")
+            neumann = math.degrees(math.asin(0.3))
+            row = {"m": m, "prestretch": lam, "status": "ok" if err is None else "failed",
+                   "tip_alpha": tip.get("tip_alpha", math.nan), "neumann_alpha": neumann,
+                   "rel_to_neumann": tip.get("tip_alpha", math.nan) / neumann - 1,
+                   "uy0": float(prof.uy[prof.at(0.0)]) if prof is not None else math.nan,
+                   "dux_at_tip": tip.get("dux_at_tip", math.nan), "wall": wall}
+            rows.append(row)
+            print(f"pre    m = {m:g} λ = {lam:g}: {row['status']}, α = {row['tip_alpha']:.4f}° "
+                  f"(rel to Neumann {row['rel_to_neumann']:+.2e}), u_y(0) = {row['uy0']:.5f}")
+    results["prestretch"] = rows
+    table = CsvStream(OUT / "prestretch.csv", list(rows[0]))
+    table.write_many(rows)
+    table.close()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", choices=("small", "time", "tip"), action="append")
+    ap.add_argument("--only", choices=("small", "time", "tip", "prestretch"), action="append")
     ap.add_argument("--series", nargs="+", help="tip: only these series (names as printed)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--ms", type=float, nargs="+", default=[1e-1, 3e-2, 1e-2, 3e-3, 1e-3])
     args = ap.parse_args(argv)
-    parts = args.only or ["small", "time", "tip"]
+    parts = args.only or ["small", "time", "tip", "prestretch"]
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / "bench.json"
     import json
@@ -186,6 +213,8 @@ def main(argv=None):
         timing(results, args.repeat)
     if "tip" in parts:
         tip_sequences(results, args.ms, args.series)
+    if "prestretch" in parts:
+        prestretch(results)
     results["note"] = "2 shared cores, other jobs running: timings under load"
     write_json(path, results)
 

@@ -43,10 +43,11 @@ SECTION_CLASSES = {
     "fourier": "exact.options:FourierOptions",
     "mesh": "meshes.options:MeshOptions",
     "fem": "fem.options:FemOptions",
+    "finite": "fem.finite_options:FiniteOptions",
     "bem": "bem_reference.options:BemOptions",
 }
 #: the sections each solver reads
-SOLVER_SECTIONS = {"fourier": ("fourier",), "fem": ("mesh", "fem"), "bem": ("bem",)}
+SOLVER_SECTIONS = {"fourier": ("fourier",), "fem": ("mesh", "fem", "finite"), "bem": ("bem",)}
 SWEEPABLE = tuple(SECTION_OF)
 
 
@@ -171,6 +172,12 @@ def parse_config(raw: dict, source: str = "") -> RunConfig:
     for name in SECTION_CLASSES:
         if name in raw or name in SOLVER_SECTIONS[solver]:
             sections[name] = parse_section(_load_class(SECTION_CLASSES[name]), name, raw.get(name))
+
+    if params.prestretch != 1.0 and not (solver == "fem" and
+                                         sections["fem"].kinematics == "finite"):
+        raise ConfigError(f"[material] prestretch = {params.prestretch:g}: must be 1 unless "
+                          "solver = \"fem\" with [fem] kinematics = \"finite\" (the linear "
+                          "solvers have no pre-stretch)")
 
     sweep = {}
     table = raw.get("sweep", {})

@@ -78,12 +78,12 @@ def parse_material(table: dict) -> tuple[dict, MaterialSettings]:
     the :class:`MaterialSettings`; one-line :class:`ConfigError` on a bad key or value."""
     model = table.get("model", "zener")
     check_value("[material] model", model, str, {"choices": MODELS, "range": None, "finite": True})
-    allowed = ("model", *MODEL_KEYS[model])
+    allowed = ("model", *MODEL_KEYS[model], "prestretch")  # prestretch: finite-strain FEM
     for key in table:
         if key not in allowed:
             raise ConfigError(f"[material] {key}: not a key of model = {model!r}; allowed keys: "
                               f"{', '.join(allowed)}")
-    params = {k: table[k] for k in ("G", "G1") if k in table}
+    params = {k: table[k] for k in ("G", "G1", "prestretch") if k in table}
     kw: dict = {"model": model}
     if model == "prony":
         arms = table.get("arms")

@@ -36,7 +36,7 @@ from ridge.timegrid import TimeGrid, TimeSettings
 ROOT = Path(__file__).resolve().parent.parent
 P = Parameters(G=0.3, gamma=0.2, m=1e-4)
 TWO = Material.prony(0.3, [(10.0, 0.01), (3.0, 0.3)])          # the two-arm target
-SMALL = ["bem.ends=10", "bem.base=40", "bem.top=180", "bem.min_spacing=5e-6"]
+SMALL = ["bem.ends=10", "bem.base=50", "bem.top=180", "bem.min_spacing=5e-6"]  # base: 1 H apart, the coarsest the BEM accepts
 PRONY = ["material.model=prony", "material.G=0.3", "material.arms=[[10, 0.01], [3, 0.3]]"]
 POWER = ["material.model=power-law", "material.G=0.3", "material.n=0.5", "material.tau_c=1"]
 

@@ -1,0 +1,527 @@
+"""Finite-strain FEM: the incompressible neo-Hookean layer with solid surface tension on the
+deformed surface (FORMULATION §8.4), beside the linear solver of :mod:`fem.solver`.
+
+Chosen by ``[fem] kinematics = "finite"``; it shares the mesh (:mod:`meshes`), the top-surface
+sampling (:class:`fem.sampling.TopSampler`), the driver and the outputs with the linear FEM.
+Its own settings are the ``[finite]`` section (:mod:`fem.finite_options`).
+
+Model (reference coordinates ``X`` on ``Ω₀ = (−L/2, L/2) × (−1, 0)``, units of §2: ``γs = 1``).
+Plane strain, ``F = I + ∇u``, ``C = FᵀF``, ``J = det F``; the stationary point of::
+
+    Π(u, p) = ∫Ω₀ [G/2 (tr C − 2 − 2 ln J) − p (J − 1)] dX  +  γs ∫_top (|F e_x| − 1) dX  −  W_load
+
+— the incompressible neo-Hookean solid (Ogden, *Non-linear Elastic Deformations*, 1984;
+plane strain: ``tr C − 3`` of the 3D law with ``F₃₃ = 1``) with the pressure ``p`` the multiplier
+of ``J = 1`` and the solid surface energy on the **deformed** length ``|F e_x| dX``. On
+``J = 1`` the term ``−G ln J`` vanishes: it only shifts ``p`` by ``G`` so that the unloaded
+state is stress-free with ``p = 0`` (FORMULATION §8.4's ``Π`` with ``p`` → ``p + G``, the same
+solution). First Piola stress ``P = G (F − F⁻ᵀ) − p cof F``. Linearised about ``u = 0``:
+``P ≈ 2G ε(u) − p I`` and ``δ|F e_x| ≈ ∂X v_x + ∂X u_y ∂X v_y`` — exactly the discrete weak form
+of FORMULATION §3 on the same mesh (``∫_top ∂X v_x = 0`` between clamped ends). The
+alternative ``−(p + G)(J − 1)`` differs in the linearisation by ``G ∫ div u div v``, which
+Taylor–Hood makes small but not zero (measured: a relative 2e-4 offset from the linear FEM
+that does not vanish as γ → 0); hence ``ln J``,
+which `tests/test_finite_strain.py` checks (finite → linear with order 1 in γ).
+
+Line force (``[finite] load``), vertical, of total ``Γ`` (the liquid pulls straight up):
+
+- ``"reference"``: a dead load ``Γ g(X)`` per unit reference length, ``g`` the Gaussian of
+  :func:`ridge.loads.gaussian`;
+- ``"deformed"`` (default): the Gaussian sits where the contact line **is**: a force
+  ``Γ g(x)`` per unit deformed horizontal length at the deformed position ``x = X + u_x``, i.e.
+  ``Γ g(X + u_x) (1 + ∂X u_x)`` per unit reference length (total exactly ``Γ`` while ``x(X)`` is
+  monotone). Not conservative: the Newton matrix is the Gateaux derivative of the residual
+  (``ufl.derivative``), nonsymmetric, factorised by MUMPS LU.
+
+Why it matters (issue 16): within the load width the surface tension turns from ``−α`` to
+``+α``, and its horizontal components ``±γs (1 − cos α) ≈ ±γ²/8`` are not balanced by the
+vertical load: they squeeze the tip horizontally with a strain ``~ γ²/(8 G m)``. Under a dead
+load the load stays on the same material, which is squeezed into a spike; under the deformed
+load the force stays spread over the width ``m`` of space, whichever material is there.
+
+Newton: PETSc SNES (``newtonls``, line search ``[finite] line_search = "bt"``, MUMPS LU) on the
+mixed Taylor–Hood P2–P1 space; continuation in the load ``Γ`` from 0 to ``γ``: a first
+increment ``first_step·γ``, grown by ``grow`` after a step that took at most
+``easy_iterations``, halved on a failed step (the state restored), and the secant predictor
+from the last two converged loads. A step converges at ``rtol`` times its first residual or
+``rtol`` times the norm of the full load vector (whichever is reached first; ``atol`` floors it). Every step's iterations and residual norms go to
+``summary.json`` (``solver_info.continuation``). A load increment below ``min_step·γ`` stops the
+run: :class:`ridge.solvers.SolverError` naming the last converged load (exit 1), the fields of
+that state written, its tip angle in ``solver_info``.
+
+Output, **in the deformed configuration**: the :class:`ridge.observables.Profile` keeps the
+reference abscissa ``x = X`` and the displacements ``u_x(X), u_y(X)`` (so the deformed profile is
+``(X + u_x, u_y)``), but its ``slope`` is the slope ``dy/dx = ∂X u_y / (1 + ∂X u_x)`` of the
+deformed surface; ``dux = ∂X u_x``. ``tip_alpha`` (degrees): the angle to the horizontal of
+the deformed surface, ``atan |dy/dx|``, averaged over the two sides, **extrapolated to the
+tip** from outside the load: sampled at the reference points ``X = ±k m``,
+``k = 2.5, 5, 10, 20, 40, 80``, the first three whose deformed distance ``|X + u_x|`` is at least
+``tip_distance·m`` (default 2.5 m: the Gaussian weight beyond is ``e^{−6.25}``; the tip region is
+compressed, so reference and deformed distances differ by up to 3×) are fitted exactly by
+``α(d) = α₀ + a d ln d + b d`` — the near-tip form of the slope of a layer with surface tension
+under a line force (from ``û_y = f̂/(2G|k| + γs k²)`` at large ``k``: ``−γ/(2γs) + O(x ln x)``) —
+and ``tip_alpha = α₀``. ``tip_alpha_raw`` is the plain angle at the first of those points.
+Measured (``scripts/bench_finite.py``, ``G = 1, γ = 0.2``): the raw angle at 5m is 19 %, 7.8 %,
+3.1 % below ``asin(γ/2)`` at ``m = 1e−2, 3e−3, 1e−3`` (the elastic bending ``O(G d ln d)``),
+the extrapolated one 0.35 % and 0.76 % at the first two. The vector Neumann residual is
+``γ − 2 γs sin(tip_alpha)``. ParaView
+fields (``u``, ``p`` in P1) on the deformed mesh.
+
+Pre-stretch (``[material] prestretch = λ``, Masurel et al., *PRL* 122, 248004 (2019),
+DOI 10.1103/PhysRevLett.122.248004): the mesh is the layer after a uniform plane-strain stretch
+``F₀ = diag(λ, 1/λ)`` along ``x`` (its length ``L`` and thickness 1 are the stretched ones), and
+``F = (I + ∇u) F₀`` in the energy. That state is in equilibrium with a traction-free top when
+``p₀ = G (λ⁻² − 1)`` (``σ = G(F₀F₀ᵀ − I) − p₀ I``: ``σ_yy = 0``, ``σ_xx = G(λ² − λ⁻²)`` held by the
+clamped ends), Newton's starting point. The surface energy is ``γs`` per unit current length
+(no Shuttleworth effect). The linear solvers refuse ``λ ≠ 1`` (:mod:`ridge.config`).
+
+Cases: ``static`` only; growth and decay (the finite-strain Zener) are not built yet and are
+refused with a one-line :class:`ridge.schema.ConfigError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ridge.config import RunConfig
+from ridge.observables import Profile
+from ridge.parameters import Case
+from ridge.schema import ConfigError
+from ridge.solvers import SolverError
+
+from . import compat
+
+__all__ = ["create", "FiniteStrainSolver", "tip_angles", "TIP_K"]
+
+#: reference distances (units of m) at which the tip angle is sampled
+TIP_K = (2.5, 5.0, 10.0, 20.0, 40.0, 80.0)
+
+
+# --- version-dependent calls go through fem.compat; the residual assembly below uses only
+# positional arguments of set_bc (its keyword names changed after 0.5) ----------------------
+def _assemble_residual(b, form, jac_form, bcs, x):
+    """``b = R(x)`` with the Dirichlet rows ``x − g`` (Newton on the full vector). No lifting:
+    ``g = 0`` and every iterate has ``x = g`` on those DOFs (identity rows in the Jacobian), so
+    the lifting term ``A (g − x)`` vanishes; it would cost one more assembly per residual."""
+    import dolfinx.fem.petsc as fpetsc
+    from petsc4py import PETSc
+
+    with b.localForm() as loc:
+        loc.set(0.0)
+    fpetsc.assemble_vector(b, form)
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    fpetsc.set_bc(b, bcs, x, -1.0)
+
+
+def _assemble_jacobian(A, form, bcs):
+    from . import compat
+
+    A.zeroEntries()
+    compat.assemble_matrix(A, form, bcs=bcs, diagonal=1.0)
+    A.assemble()
+
+
+# --- measurement -----------------------------------------------------------------------------
+def tip_angles(slope_left: float, slope_right: float) -> tuple[float, float, float]:
+    """``(α_left, α_right, mean)`` in degrees from the deformed slopes ``dy/dx`` on the two
+    sides of the tip (the left side rises towards the tip, the right side falls)."""
+    a_l = math.degrees(math.atan(slope_left))
+    a_r = math.degrees(math.atan(-slope_right))
+    return a_l, a_r, 0.5 * (a_l + a_r)
+
+
+def create(config: RunConfig, x: np.ndarray, grid, fields_dir: Path | None = None,
+           comm=None) -> "FiniteStrainSolver":
+    """The :mod:`ridge.solvers` entry point (through :func:`fem.solver.create`)."""
+    return FiniteStrainSolver(config, x, grid, fields_dir, comm)
+
+
+class FiniteStrainSolver:
+    """Mesh, spaces, forms, SNES; :meth:`run` continues the load to ``γ`` and yields the
+    static ridge."""
+
+    def __init__(self, config: RunConfig, x: np.ndarray, grid=None,
+                 fields_dir: Path | None = None, comm=None):
+        from meshes.options import check_against_load
+
+        t_start = time.perf_counter()
+        self.config = config
+        self.params = p = config.params
+        if Case(config.case) is not Case.STATIC:
+            raise ConfigError(f"case = {config.case.value!r}: [fem] kinematics = \"finite\" "
+                              "solves only case = \"static\" (the finite-strain Zener is not "
+                              "built yet)")
+        self.mesh_options = config.section("mesh")
+        self.options = config.section("finite")
+        self.fem_options = config.section("fem")
+        if TIP_K[-1] * p.m >= 0.5 * p.L:
+            raise ConfigError(f"[load] m = {p.m:g}: the finite-strain tip measurement samples up "
+                              f"to {TIP_K[-1]:g} m; must be in (0, L/{2 * TIP_K[-1]:g}) = "
+                              f"(0, {0.5 * p.L / TIP_K[-1]:g})")
+        mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
+        from mpi4py import MPI
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        if self.comm.rank == 0:
+            for msg in mesh_warnings:
+                warnings.warn(msg, stacklevel=2)
+        self.x = np.asarray(x, dtype=float)
+        self.fields_dir = Path(fields_dir) if fields_dir is not None else None
+        o = self.options
+        self.info: dict = {
+            "solver": "fem", "kinematics": "finite",
+            "model": "incompressible neo-Hookean, plane strain, surface energy on the deformed "
+                     "length (FORMULATION §8.4)",
+            "element": "Taylor-Hood P2-P1", "load": o.load,
+            "configuration": "deformed: profile (x + ux, uy); slope = dy/dx of the deformed "
+                             "surface; x is the reference abscissa X",
+            "tip_alpha_measured": "extrapolated to the tip from |x| >= tip_distance*m "
+                                  "(fem.finite_strain docstring)",
+            "warnings": list(mesh_warnings), "timings": {}, "mpi_ranks": self.comm.size}
+        self._setup()
+        self.info["timings"]["setup"] = time.perf_counter() - t_start
+
+    # --- building ---------------------------------------------------------------------------
+    def _setup(self):
+        import dolfinx.fem.petsc as fpetsc
+        import ufl
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        from meshes.builder import load_mesh
+
+        from .sampling import TopSampler
+
+        p, o, T = self.params, self.options, self.info["timings"]
+        t0 = time.perf_counter()
+        mesh, _cells, facet_tags, groups, minfo = load_mesh(self.comm, self.mesh_options, p.L)
+        T["mesh"] = time.perf_counter() - t0
+        self.mesh, self.info["mesh"] = mesh, minfo
+        self.info["cells"] = minfo["cells"]
+
+        t0 = time.perf_counter()
+        W = compat.taylor_hood_space(mesh, 2)
+        self.W = W
+        V, _ = compat.collapse(W.sub(0))
+        self.info["dofs"] = int(W.dofmap.index_map.size_global * W.dofmap.index_map_bs)
+        fdim = mesh.topology.dim - 1
+        clamped = np.concatenate([facet_tags.indices[facet_tags.values == groups[g]]
+                                  for g in ("base", "ends")])
+        zero = fem.Function(V)
+        dofs = fem.locate_dofs_topological((W.sub(0), V), fdim, clamped)
+        self.bcs = [fem.dirichletbc(zero, dofs, W.sub(0))]
+
+        w = fem.Function(W)
+        self.w = w
+        u, pr = ufl.split(w)
+        v, q = ufl.TestFunctions(W)
+        ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags)
+        ds_top = ds(groups["top"])
+        ds_load = ds(groups["top"], metadata={"quadrature_degree": self.fem_options.load_quadrature})
+        I = ufl.Identity(2)
+        lam = p.prestretch
+        # the mesh is the pre-stretched layer; F maps the unstretched material to the current
+        # state: F = (I + ∇u) F₀, F₀ = diag(λ, 1/λ) (det F₀ = 1: J = det(I + ∇u))
+        F0 = ufl.as_matrix([[lam, 0.0], [0.0, 1.0 / lam]])
+        Fu = I + ufl.grad(u)
+        F = Fu * F0
+        J = ufl.det(Fu)
+        G = fem.Constant(mesh, PETSc.ScalarType(p.G))
+        Fx = Fu[:, 0]  # the deformed tangent of the top, per unit (stretched) mesh length
+        # Π: neo-Hookean (−G ln J: zero stress at F = I) + multiplier of J = 1 + surface
+        # energy (γs = 1)
+        energy = (0.5 * G * (ufl.tr(F.T * F) - 2 - 2 * ufl.ln(J)) - pr * (J - 1)) * ufl.dx \
+            + (ufl.sqrt(ufl.inner(Fx, Fx)) - 1) * ds_top
+        residual = ufl.derivative(energy, w, ufl.TestFunction(W))
+        self.Gamma = fem.Constant(mesh, PETSc.ScalarType(0.0))
+        X = ufl.SpatialCoordinate(mesh)
+        norm = 1.0 / (math.sqrt(math.pi) * p.m)
+        if o.load == "reference":
+            force = self.Gamma * norm * ufl.exp(-(X[0] / p.m) ** 2)
+        else:  # per deformed horizontal length at x = X + u_x
+            xd = X[0] + u[0]
+            force = self.Gamma * norm * ufl.exp(-(xd / p.m) ** 2) * (1 + ufl.Dx(u[0], 0))
+        residual = residual - force * v[1] * ds_load
+        self._load_form = fem.form(force * v[1] * ds_load)
+        jacobian = ufl.derivative(residual, w, ufl.TrialFunction(W))
+        self._R = fem.form(residual)
+        self._J = fem.form(jacobian)
+        # checks: area change ∫(J − 1) (q = 1 lies in P1, so Newton makes it vanish) and the
+        # constraint residual ∫ q (J − 1) for every P1 q
+        self._area_change = fem.form((J - 1) * ufl.dx)
+        self._constraint = fem.form(ufl.inner(J - 1, q) * ufl.dx)
+        self._load_total = fem.form(force * ds_load)
+        T["forms"] = time.perf_counter() - t0
+
+        # the pre-stretched state: σ = G (F₀F₀ᵀ − I) − p₀ I, traction-free top (σ_yy = 0)
+        # gives p₀ = G (λ⁻² − 1); σ_xx = G (λ² − λ⁻²) is carried by the clamped ends
+        self.p0 = p.G * (lam ** -2 - 1.0)
+        _, Q_to_W = compat.collapse(W.sub(1))
+        w.x.array[Q_to_W] = self.p0
+        self.info["prestretch"] = {"lambda": lam, "p0": self.p0,
+                                   "sigma_xx": p.G * (lam ** 2 - lam ** -2)}
+        self.A = fpetsc.create_matrix(self._J)
+        self.b = compat.create_vector(W)
+        snes = PETSc.SNES().create(self.comm)
+        prefix = f"ridge_finite_{id(self)}_"
+        snes.setOptionsPrefix(prefix)
+        snes.setType("newtonls")
+        snes.setFunction(self._snes_residual, self.b)
+        snes.setJacobian(self._snes_jacobian, self.A)
+        # the residual scale of the problem: the load vector at full γ (the residual of u = 0);
+        # a step's Newton stops at rtol of its own first residual OR rtol of this scale (a small
+        # increment starts near convergence: rtol of its first residual alone would sit below
+        # round-off, measured: steps stalling at 2e-12 with rtol·r₀ = 1e-13)
+        self.Gamma.value = p.gamma
+        w0 = compat.petsc_vec(w).copy()
+        compat.petsc_vec(w).set(0.0)  # the load vector: the load form at u = 0
+        self.w.x.scatter_forward()
+        lv = fpetsc.assemble_vector(self._load_form)
+        lv.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fpetsc.set_bc(lv, self.bcs)
+        self.load_norm = float(lv.norm())
+        lv.destroy()
+        w0.copy(compat.petsc_vec(w))
+        w0.destroy()
+        self.w.x.scatter_forward()
+        self.Gamma.value = 0.0
+        atol = max(o.atol, o.rtol * self.load_norm)
+        self.info["newton_tolerances"] = {"rtol": o.rtol, "atol": atol,
+                                          "load_vector_norm": self.load_norm}
+        snes.setTolerances(rtol=o.rtol, atol=atol, stol=0.0, max_it=o.max_iterations)
+        opts = PETSc.Options()
+        opts[f"{prefix}snes_linesearch_type"] = o.line_search  # petsc4py 3.18: no getLineSearch
+        ksp = snes.getKSP()
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        opts[f"{prefix}mat_mumps_icntl_14"] = self.fem_options.mumps_workspace_percent
+        snes.setFromOptions()
+        ksp.setFromOptions()
+        self.snes = snes
+
+        t0 = time.perf_counter()
+        self.sampler = TopSampler(W, facet_tags, groups["top"], self.x, self.fem_options.slope)
+        k = np.array(TIP_K) * p.m
+        self._tip_x = np.concatenate([-k[::-1], k])
+        self.tip_sampler = TopSampler(W, facet_tags, groups["top"], self._tip_x,
+                                      self.fem_options.slope)
+        T["sampler"] = time.perf_counter() - t0
+        for key in ("newton", "sample"):
+            T[key] = 0.0
+
+    # --- SNES callbacks ---------------------------------------------------------------------
+    def _snes_residual(self, snes, x, b):
+        from petsc4py import PETSc
+
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        x.copy(compat.petsc_vec(self.w))
+        self.w.x.scatter_forward()
+        _assemble_residual(b, self._R, self._J, self.bcs, x)
+
+    def _snes_jacobian(self, snes, x, A, P):
+        _assemble_jacobian(A, self._J, self.bcs)
+
+    # --- measurements -----------------------------------------------------------------------
+    def _profile(self) -> Profile:
+        s = self.sampler.sample(self.w.x.array)
+        return Profile(x=self.x, ux=s["ux"], uy=s["uy"], slope=s["slope"] / (1.0 + s["dux"]),
+                       dux=s["dux"])
+
+    def measure(self) -> dict:
+        """Tip angle, vector Neumann residual and incompressibility of the current state."""
+        from dolfinx import fem
+        import dolfinx.fem.petsc as fpetsc
+        from petsc4py import PETSc
+
+        s = self.tip_sampler.sample(self.w.x.array)
+        n = len(TIP_K)
+        dydx = s["slope"] / (1.0 + s["dux"])
+        left, right = dydx[:n][::-1], dydx[n:]  # both ordered by k
+        alpha = np.array([tip_angles(a, b)[2] for a, b in zip(left, right)])
+        dist = np.abs(self._tip_x[n:] + s["ux"][n:])
+        use = np.flatnonzero(dist >= self.options.tip_distance * self.params.m)[:3]
+        if len(use) < 3:
+            raise SolverError("tip_alpha: fewer than three sample points outside the load")
+        d = dist[use]
+        coef = np.linalg.solve(np.column_stack([np.ones(3), d * np.log(d), d]), alpha[use])
+        a_l, a_r, raw = tip_angles(left[use[0]], right[use[0]])
+        alpha = float(coef[0])
+        gamma = float(self.Gamma.value)
+        c = fpetsc.assemble_vector(self._constraint)
+        c.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        area = self.comm.allreduce(fem.assemble_scalar(self._area_change))
+        load = self.comm.allreduce(fem.assemble_scalar(self._load_total))
+        # only the pressure rows of c are the constraint; its u rows are zero (q-only form)
+        out = {"load": gamma, "tip_alpha": alpha, "tip_alpha_raw": raw,
+               "tip_alpha_raw_at": float(d[0]), "tip_alpha_left": a_l, "tip_alpha_right": a_r,
+               "neumann_residual": gamma - 2.0 * math.sin(math.radians(alpha)),
+               "neumann_alpha": math.degrees(math.asin(gamma / 2)) if gamma < 2 else math.nan,
+               "linear_alpha": math.degrees(math.atan(gamma / 2)),
+               "constraint_residual_max": float(c.norm(PETSc.NormType.NORM_INFINITY)),
+               "area_change": float(area), "load_total_error": float(load - gamma),
+               "dux_at_tip": float(self._profile().dux[np.argmin(np.abs(self.x))])}
+        c.destroy()
+        return out
+
+    # --- continuation -----------------------------------------------------------------------
+    def _newton(self, load: float) -> tuple[bool, dict]:
+        from petsc4py import PETSc
+
+        self.Gamma.value = load
+        x = compat.petsc_vec(self.w).copy()
+        self.snes.setConvergenceHistory(length=self.options.max_iterations + 1, reset=True)
+        t0 = time.perf_counter()
+        try:
+            self.snes.solve(None, x)
+            reason = self.snes.getConvergedReason()
+        except PETSc.Error as exc:
+            reason, err = -100, str(exc)
+        else:
+            err = None
+        self.info["timings"]["newton"] += time.perf_counter() - t0
+        residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
+        its = self.snes.getIterationNumber()
+        ok = reason > 0 and all(math.isfinite(r) for r in residuals)
+        if ok:
+            x.copy(compat.petsc_vec(self.w))
+            self.w.x.scatter_forward()
+        x.destroy()
+        rec = {"load": load, "iterations": its, "reason": int(reason), "residuals": residuals}
+        if err:
+            rec["error"] = err.splitlines()[0][:200]
+        return ok, rec
+
+    def continuation(self) -> list[dict]:
+        """Load steps from 0 to ``γ``; raises :class:`SolverError` when the increment falls
+        below ``min_step·γ`` (the last converged state is kept in ``self.w``)."""
+        o, gamma = self.options, self.params.gamma
+        steps: list[dict] = []
+        self.info["continuation"] = {"steps": steps, "failed_attempts": 0}
+        lam, inc = 0.0, o.first_step
+        prev = None  # (lam, vector) of the converged state before the current one
+        cur = compat.petsc_vec(self.w).copy()
+        while lam < 1.0:
+            target = min(1.0, lam + inc)
+            if prev is not None:  # secant predictor w = cur + (target − lam)/(lam − lam₀)(cur − w₀)
+                s = (target - lam) / (lam - prev[0])
+                vec = compat.petsc_vec(self.w)
+                cur.copy(vec)
+                vec.axpy(s, cur)
+                vec.axpy(-s, prev[1])
+                self.w.x.scatter_forward()
+            ok, rec = self._newton(target * gamma)
+            rec["increment"] = inc * gamma
+            if ok:
+                steps.append(rec)
+                if prev is None:
+                    prev = [lam, cur.copy()]
+                else:
+                    cur.copy(prev[1])
+                    prev[0] = lam
+                compat.petsc_vec(self.w).copy(cur)
+                lam = target
+                if rec["iterations"] <= o.easy_iterations:
+                    inc = min(1.0, inc * o.grow)
+            else:
+                self.info["continuation"]["failed_attempts"] += 1
+                self.info["continuation"].setdefault("failures", []).append(rec)
+                cur.copy(compat.petsc_vec(self.w))  # back to the last converged state
+                self.w.x.scatter_forward()
+                self.Gamma.value = lam * gamma
+                inc *= 0.5
+                if inc < o.min_step:
+                    self.info["continuation"]["reached_load"] = lam * gamma
+                    raise SolverError(
+                        f"finite-strain continuation failed: converged up to load step "
+                        f"{len(steps)} (gamma = {lam * gamma:.6g} of {gamma:g}); the increment "
+                        f"{inc * gamma:.3g} fell below [finite] min_step*gamma = "
+                        f"{o.min_step * gamma:.3g} (last attempt: SNES reason {rec['reason']}, "
+                        f"{rec['iterations']} iterations)", step=len(steps))
+        cur.destroy()
+        if prev is not None:
+            prev[1].destroy()
+        self.info["continuation"]["reached_load"] = gamma
+        self.info["continuation"]["load_steps"] = len(steps)
+        self.info["continuation"]["newton_iterations"] = sum(s["iterations"] for s in steps)
+        return steps
+
+    def run(self, start: dict | None = None) -> Iterator[tuple[float, Profile]]:
+        """``(inf, profile)`` of the static finite-strain ridge."""
+        if start is not None:
+            raise SolverError("the finite-strain static solve has no checkpoints to resume")
+        t_run = time.perf_counter()
+        writer = _DeformedFieldWriter(self) if self.fields_dir is not None and \
+            self.config.output.fields else None
+        try:
+            self.continuation()
+        except SolverError:
+            try:
+                self.info["at_failure"] = self.measure()
+            except SolverError as exc:  # the state is kept; only its tip angle is undefined
+                self.info["at_failure"] = {"error": str(exc)}
+            if writer:
+                writer.write(math.inf)
+            raise
+        finally:
+            self.info["timings"]["run"] = time.perf_counter() - t_run
+        t0 = time.perf_counter()
+        prof = self._profile()
+        self.info["tip"] = m = self.measure()
+        self.info["tip_alpha"] = m["tip_alpha"]
+        self.info["neumann_residual"] = m["neumann_residual"]
+        self.info["timings"]["sample"] += time.perf_counter() - t0
+        if self.fem_options.check_finite and not prof.finite():
+            raise SolverError("non-finite displacement (NaN/inf) in the solution", 0, math.inf)
+        if writer:
+            writer.write(math.inf)
+        self.info["timings"]["run"] = time.perf_counter() - t_run
+        yield math.inf, prof
+
+
+class _DeformedFieldWriter:
+    """``u`` and ``p`` (P1) on the deformed mesh: the geometry is moved by the vertex values of
+    ``u`` for the write and moved back after it (files through :func:`fem.compat.field_writer`:
+    ``.pvd`` or ``.bp`` by what dolfinx has)."""
+
+    def __init__(self, solver: FiniteStrainSolver):
+        from dolfinx import fem
+
+        self.solver = solver
+        mesh, W = solver.mesh, solver.W
+        self.V1 = compat.vector_space(mesh, "Lagrange", 1)
+        self.Q, self._Q_to_W = compat.collapse(W.sub(1))
+        self.V2, self._V_to_W = compat.collapse(W.sub(0))
+        self.u2 = fem.Function(self.V2)
+        self.u = fem.Function(self.V1, name="u")
+        self.p = fem.Function(self.Q, name="p")
+        solver.fields_dir.mkdir(parents=True, exist_ok=True)
+        geom = compat.geometry_dofmap(mesh)
+        dofs = np.array([self.V1.dofmap.cell_dofs(c) for c in range(len(geom))])
+        self._geom, self._dofs = geom.ravel(), dofs.ravel()
+
+    def write(self, t: float):
+        s = self.solver
+        mesh = s.mesh
+        self.u2.x.array[:] = s.w.x.array[self._V_to_W]
+        self.u.interpolate(self.u2)
+        self.p.x.array[:] = s.w.x.array[self._Q_to_W]
+        shift = np.zeros_like(mesh.geometry.x)
+        shift[self._geom, :2] = self.u.x.array.reshape(-1, 2)[self._dofs]
+        mesh.geometry.x[:] += shift
+        files = []
+        try:
+            for name, f in (("u_deformed", self.u), ("p_deformed", self.p)):
+                w = compat.field_writer(mesh.comm, s.fields_dir, name, [f])
+                w.write(t)
+                w.close()
+                files.append(w.path.name)
+        finally:
+            mesh.geometry.x[:] -= shift
+        s.info["fields"] = {"dir": str(s.fields_dir), "configuration": "deformed",
+                            "files": files}

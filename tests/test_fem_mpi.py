@@ -68,6 +68,27 @@ def test_serial_equals_two_ranks(tmp_path, case):
     assert np.max(np.abs(serial[:, 1:] - parallel[:, 1:])) < 1e-9 * scale
 
 
+#: the run-to-run bound of a parallel FEM run: MUMPS's parallel factorisation and PETSc's
+#: reductions are not bit-reproducible between runs on 2 ranks (measured 1e-13 to 8e-11 of the
+#: field scale over three runs of the paper's growth case); README, "Interrupted and parallel runs"
+PARALLEL_RUN_TO_RUN = 1e-9
+
+
+@pytest.mark.mpi
+@pytest.mark.fem
+def test_two_identical_parallel_runs_agree_to_the_stated_bound(tmp_path):
+    """Byte-identity cannot hold under MPI; the bound that does is stated and checked here."""
+    runs = []
+    for name in ("first", "second"):
+        (tmp_path / name).mkdir()
+        runs.append(_run(tmp_path / name, 2))
+    first, second = runs
+    assert np.array_equal(first[:, 0], second[:, 0])
+    scale = np.max(np.abs(first[:, 1:]))
+    assert scale > 0
+    assert np.max(np.abs(first[:, 1:] - second[:, 1:])) <= PARALLEL_RUN_TO_RUN * scale
+
+
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
     _main(sys.argv[1], sys.argv[2:])

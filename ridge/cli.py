@@ -3,8 +3,9 @@
     ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet] [--resume]
     ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
     ridge converge STUDY.toml [...] [--out DIR]
+    ridge verify DIR [--tolerances T.toml] [--rtol R] [--out REPORT_DIR] [--with fem,bem]
 
-Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
+Exit codes: 0 done; 1 a solver failed or (compare, verify) a tolerance was exceeded (what it computed is kept, the message names the step);
 2 bad input (one line naming the key, the value and the allowed range; nothing written).
 """
 
@@ -102,6 +103,22 @@ def cmd_converge(args) -> int:
     return 0
 
 
+def cmd_verify(args) -> int:
+    from .verifier import verify
+
+    solvers = tuple(s.strip() for s in args.with_.split(",") if s.strip()) if args.with_ else ()
+    report = verify(args.dir, rtol=args.rtol, tolerances=args.tolerances, with_=solvers,
+                    out=Path(args.out) if args.out else None)
+    if not args.quiet:
+        _say(report.table())
+        if report.files:
+            _say(f"ridge: wrote {', '.join(str(p) for p in report.files)}")
+    if not report.ok:
+        _say(report.summary_line(), err=True)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ridge", description=(
         "Growth and decay of a visco-elastocapillary wetting ridge: FEM, BEM and exact solvers."))
@@ -131,6 +148,17 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", help="output folder (default: beside the study file, named after it)")
     v.add_argument("--quiet", action="store_true")
     v.set_defaults(func=cmd_converge)
+
+    w = sub.add_parser("verify", help="check a result folder (docs/format.md) against the exact "
+                       "solution (and our solvers)")
+    w.add_argument("dir", help="result folder: run.toml (or summary.json), history.csv, profiles.csv")
+    w.add_argument("--tolerances", help="TOML with [tolerances.<observable>] rtol/atol")
+    w.add_argument("--rtol", type=float, help="relative tolerance for every observable (atol kept)")
+    w.add_argument("--out", help="folder for verify.md, verify.csv, parting.png")
+    w.add_argument("--with", dest="with_", metavar="fem,bem",
+                   help="also compare with our solvers run on the same case")
+    w.add_argument("--quiet", action="store_true")
+    w.set_defaults(func=cmd_verify)
     return parser
 
 

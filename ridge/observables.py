@@ -16,13 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .format import HISTORY_OBSERVABLES
 from .schema import ConfigError
 
 __all__ = ["Profile", "surface_grid", "observe", "probe_column", "theta_s", "x_gamma",
            "rescaled_height", "late_time_rate", "OBSERVABLES"]
 
-#: History columns before the probe slopes (``t`` first).
-OBSERVABLES = ("uy_max", "uy_min", "x_min", "ux_max", "x_max")
+#: History columns before the probe slopes (``t`` first), from the result format's schema
+#: (``ridge/result_format.json``, the one place the columns are defined).
+OBSERVABLES = HISTORY_OBSERVABLES
 
 
 @dataclass(frozen=True)

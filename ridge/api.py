@@ -1,0 +1,123 @@
+"""The Python API: ``ridge.run``, ``ridge.reference``, ``ridge.verify`` — as small as the CLI.
+
+    import ridge
+    res = ridge.run({"case": "growth", "solver": "bem", "time": {"t_end": 0.5}})
+    res.history["uy_max"], res.profiles[0.5]["uy"], res.summary["final"]
+    ref = ridge.reference(res, t=[0.1, 0.5], x=[0.0, 0.01])   # the exact solution there
+    report = ridge.verify(res)            # or ridge.verify("some/result/folder", rtol=1e-2)
+    assert report.ok, report
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Result", "run", "reference", "verify"]
+
+
+@dataclass
+class Result:
+    """A run's outputs: ``history`` (column -> array, ``t`` first), ``profiles`` (snapshot time ->
+    ``{"x", "ux", "uy", "slope"}`` arrays), ``summary`` (the ``summary.json`` dict) and the
+    folder ``path`` holding them (in the result format, docs/format.md)."""
+
+    path: Path
+    history: dict[str, np.ndarray]
+    profiles: dict[float, dict[str, np.ndarray]] = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+    _tmp: object = field(default=None, repr=False)   # keeps a temporary folder alive
+
+    @classmethod
+    def load(cls, path) -> "Result":
+        from .compare import load_run
+        r = load_run(path)
+        return cls(Path(path), r.history, r.profiles, r.summary)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"Result({s.get('solver', '?')} {s.get('case', '?')}, {len(self.history['t'])} "
+                f"times, columns {list(self.history)}, profiles at {sorted(self.profiles)}, "
+                f"path {str(self.path)!r})")
+
+
+def _config(config):
+    from .config import RunConfig, load_config, parse_config
+    if isinstance(config, RunConfig):
+        return config
+    if isinstance(config, dict):
+        return parse_config(config, source="<dict>")
+    return load_config(config)
+
+
+def run(config, out: str | Path | None = None, quiet: bool = True) -> Result:
+    """Run one case with one solver, as ``ridge run`` does, and return its :class:`Result`.
+
+    ``config``: a config dict (the TOML layout, e.g. ``{"case": "static", "solver": "fem",
+    "material": {"G": 1.0}}``; every key optional, README "Configuration"), a path to a TOML
+    file, or a :class:`ridge.config.RunConfig`. ``out``: the output folder (new or empty);
+    ``None`` writes to a temporary folder that lives as long as the Result. Bad input raises
+    :class:`ridge.ConfigError`, a failed solve :class:`ridge.solvers.SolverError`.
+    """
+    import warnings
+
+    from .driver import run as drive
+    cfg = _config(config)
+    if cfg.sweep:
+        from .schema import ConfigError
+        raise ConfigError("ridge.run: one case at a time; run each point of a [sweep] on its own")
+    tmp = None
+    if out is None:
+        tmp = tempfile.TemporaryDirectory(prefix="ridge-run-")
+        out = Path(tmp.name) / "run"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        drive(cfg, Path(out), progress=not quiet)
+    res = Result.load(out)
+    res._tmp = tmp
+    return res
+
+
+def reference(case, t=None, x=(0.0,)) -> dict[str, np.ndarray]:
+    """The exact solution (FORMULATION §5, the infinitely long layer) at times ``t`` and
+    surface points ``x``: ``{"t", "x", "ux", "uy", "slope", "dux"}``, each field of shape
+    ``(len(t), len(x))``.
+
+    ``case``: a config dict or path (its ``case`` and five parameters are used), a
+    :class:`Result`, or a result folder. ``t``: times (``0`` is ``0⁺``); ignored (``inf``) for a
+    static case.
+    """
+    from exact.solver import FourierLayer
+    from .config import RunConfig
+    from .parameters import Case
+
+    if isinstance(case, Result):
+        cfg = _config({k: v for k, v in case.summary["config"].items()
+                       if k in ("case", "material", "load", "geometry")})
+    elif isinstance(case, (str, Path)) and Path(case).is_dir():
+        from .format import load_result
+        data = load_result(case)
+        cfg = _config({k: v for k, v in data.config.items() if k in ("case", "material", "load", "geometry")})
+    else:
+        cfg = case if isinstance(case, RunConfig) else _config(case)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    static = cfg.case is Case.STATIC
+    times = np.array([math.inf]) if static or t is None else np.atleast_1d(np.asarray(t, float))
+    if not static and np.any(~np.isfinite(times) | (times < 0)):
+        from .schema import ConfigError
+        raise ConfigError(f"ridge.reference: t must be finite and >= 0 for a {cfg.case} case")
+    f = FourierLayer(cfg.params).fields(cfg.case, None if static else times, x)
+    return {"t": times, "x": x, **f}
+
+
+def verify(result, rtol: float | None = None, tolerances=None, with_=(), out=None):
+    """Check a :class:`Result` or a result folder against the exact solution (and, with
+    ``with_=("fem", "bem")``, our solvers); return a :class:`ridge.verifier.Report` whose ``ok``
+    is the gate, ``str(report)`` the table, ``report.parting()`` the first time and place where
+    the curves part. See :func:`ridge.verifier.verify`."""
+    from .verifier import verify as _verify
+    return _verify(result, rtol=rtol, tolerances=tolerances, with_=with_, out=out)

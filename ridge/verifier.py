@@ -1,0 +1,496 @@
+"""``ridge verify`` (module ridge.verifier; ``ridge.verify`` is the function): is someone else's ridge right?
+
+A result folder in the ridge result format (:mod:`ridge.format`, ``docs/format.md``) is read and
+checked; the exact Fourier solution (FORMULATION §5, :mod:`exact.solver`) is evaluated for the
+same case at the result's own times and points — the history observables from a full surface
+profile at each of its times (:func:`ridge.observables.observe`), the profile fields at its own
+``x`` — so nothing of the result is interpolated. With ``with_=("fem", "bem")`` our solvers are
+run on the same case as further references and aligned onto the result's times and points the
+way ``ridge compare`` aligns (:func:`ridge.compare._align`: monotone cubic in ``log t``).
+
+The exact solution is of the infinitely long layer. It is the reference only when the clamped
+ends at ``x = ±L/2`` cannot matter: when its own static displacement at ``|x| = L/2`` is below
+:data:`EXACT_END_LIMIT` of the ridge height (the FEM at ``L = 50`` differs from it by < 1e-6,
+README). Otherwise the case has no exact solution and our FEM (and BEM, if asked) are the
+references; the report says so, and each such reference's own error bound (``tests/gate/*.toml``,
+the gate's tolerances, set from each solver's measured error) is added to the tolerance.
+
+A point passes when ``|value − reference| ≤ atol + rtol·scale`` (``ridge compare``'s rule;
+``scale`` is ``|reference|`` in a history, the largest ``|reference|`` of the profile at that time
+in a profile). The default tolerances are the format's (``ridge/result_format.json``);
+``rtol`` replaces every ``rtol`` (each ``atol`` stays), a tolerance file
+(``[tolerances.<observable>] rtol, atol``) sets single observables.
+
+The report names where the curves part first: the earliest time with a failing point, and there
+the failing point nearest the contact line; ``parting.png`` shows it.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .compare import Tolerance, _align, load_run, load_tolerances
+from .format import (PROFILE_FIELDS, ResultData, default_tolerance, load_result, probe_of)
+from .output import atomic_write_text, save_figure
+from .schema import ConfigError
+
+__all__ = ["Reference", "Check", "Report", "verify", "exact_applies", "exact_reference",
+           "solver_reference", "EXACT_END_LIMIT", "solver_bound"]
+
+ROOT = Path(__file__).resolve().parent.parent
+#: largest exact static displacement at |x| = L/2, relative to the ridge height, for which the
+#: infinite layer stands for the clamped one (100x below the tightest solver bound, FEM's 1e-4)
+EXACT_END_LIMIT = 1e-6
+REFERENCE_SOLVERS = ("fem", "bem")
+
+
+def solver_bound(solver: str, key: str) -> Tolerance:
+    """Our solver's own error bound for one observable: the gate's tolerance
+    (``tests/gate/<solver>.toml``, each set from the solver's measured error), or, for an
+    observable the gate does not list, its largest ``rtol``/``atol`` (the conservative choice)."""
+    _, per = load_tolerances(ROOT / "tests" / "gate" / f"{solver}.toml", None, None)
+    if key in per:
+        return per[key]
+    return Tolerance(max(t.rtol for t in per.values()), max(t.atol for t in per.values()))
+
+
+@dataclass
+class Reference:
+    name: str
+    kind: str                                        #: "exact" or the solver's name
+    history: dict[str, np.ndarray]                   #: at the result's times
+    profiles: dict[float, dict[str, np.ndarray]]     #: at the result's snapshot times and x
+    note: str = ""
+
+    def bound(self, key: str) -> Tolerance | None:
+        return None if self.kind == "exact" else solver_bound(self.kind, key)
+
+
+@dataclass
+class Check:
+    """One observable (or profile field) of the result against one reference, point by point."""
+
+    key: str
+    reference: str
+    where: str                 #: "history" or "profile"
+    t: np.ndarray
+    x: np.ndarray              #: position of each point (the observable's place in a history)
+    value: np.ndarray
+    ref: np.ndarray
+    allowed: np.ndarray
+    tolerance: Tolerance
+
+    @property
+    def diff(self) -> np.ndarray:
+        return np.abs(self.value - self.ref)
+
+    @property
+    def passed(self) -> np.ndarray:
+        both = np.isfinite(self.value) & np.isfinite(self.ref)
+        neither = np.isnan(self.value) & np.isnan(self.ref)  # e.g. no dimple in either
+        with np.errstate(invalid="ignore"):
+            return neither | (both & (self.diff <= self.allowed))
+
+    @property
+    def points(self) -> int:
+        return int(np.sum(np.isfinite(self.value) & np.isfinite(self.ref)))
+
+    @property
+    def failed(self) -> int:
+        return int(np.sum(~self.passed))
+
+    @property
+    def ok(self) -> bool:
+        return self.failed == 0
+
+    @property
+    def ratio(self) -> np.ndarray:
+        """``|diff|/allowed`` (inf where one side is NaN, 0 where both are)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(self.allowed > 0, self.diff / self.allowed, np.inf * (self.diff > 0))
+        r = np.where(np.isnan(self.value) & np.isnan(self.ref), 0.0, r)
+        return np.where(np.isnan(r), np.inf, r)
+
+    def first_failure(self) -> int | None:
+        """Index of the earliest failing point; at the same time, the one nearest ``x = 0``."""
+        bad = np.nonzero(~self.passed)[0]
+        if not len(bad):
+            return None
+        return int(min(bad, key=lambda i: (self.t[i], abs(self.x[i]))))
+
+
+@dataclass
+class Report:
+    """What ``ridge verify`` found; ``ok`` is the gate."""
+
+    data: ResultData
+    references: list[Reference]
+    checks: list[Check]
+    notes: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    @property
+    def failed(self) -> list[Check]:
+        return [c for c in self.checks if not c.ok]
+
+    def parting(self) -> dict | None:
+        """The first time and place where the result and a reference part (``None``: nowhere)."""
+        firsts = [(c, i) for c in self.checks if (i := c.first_failure()) is not None]
+        if not firsts:
+            return None
+        c, i = min(firsts, key=lambda ci: (ci[0].t[ci[1]], abs(ci[0].x[ci[1]]),
+                                           ci[0].where != "history"))
+        same_time = sorted({d.key for d, j in firsts if d.t[j] == c.t[i]})
+        return {"t": float(c.t[i]), "x": float(c.x[i]), "observable": c.key, "where": c.where,
+                "reference": c.reference, "value": float(c.value[i]), "expected": float(c.ref[i]),
+                "difference": float(c.diff[i]), "allowed": float(c.allowed[i]),
+                "also_failing_then": [k for k in same_time if k != c.key]}
+
+    def summary_line(self) -> str:
+        d = self.data
+        head = (f"ridge verify: {d.code}, {d.case} case (G = {d.params['G']:g}, "
+                f"G1 = {d.params['G1']:g}, gamma = {d.params['gamma']:g}, m = {d.params['m']:g}, "
+                f"L = {d.params['L']:g}) against {', '.join(r.name for r in self.references)}: ")
+        if self.ok:
+            n = sum(c.points for c in self.checks)
+            return head + f"PASS ({n} points in {len(self.checks)} checks)"
+        p = self.parting()
+        return head + (f"FAIL ({len(self.failed)} of {len(self.checks)} checks); the curves part "
+                       f"first at t = {p['t']:g}, x = {p['x']:.4g} in {p['observable']}: "
+                       f"{p['value']:.6g} against {p['expected']:.6g} (difference "
+                       f"{p['difference']:.3g} > allowed {p['allowed']:.3g})")
+
+    def table(self) -> str:
+        lines = [self.summary_line(), ""]
+        for r in self.references:
+            if r.note:
+                lines += [f"*{r.name}: {r.note}*", ""]
+        lines += ["| observable | reference | points | max abs diff | at | max diff/allowed | "
+                  "tolerance | first parting | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+        for c in self.checks:
+            diff = np.where(np.isfinite(c.diff), c.diff, -1.0)
+            j = int(np.argmax(diff)) if len(diff) else 0
+            at = _where(c, j) if len(diff) and diff[j] >= 0 else "—"
+            ratio = float(np.max(c.ratio)) if len(c.ratio) else math.nan
+            i = c.first_failure()
+            tol = f"rtol {c.tolerance.rtol:g}, atol {c.tolerance.atol:g}"
+            lines.append(f"| {c.key} | {c.reference} | {c.points} | {_g(diff[j] if diff[j] >= 0 else math.nan)} "
+                         f"| {at} | {_g(ratio)} | {tol} | {'—' if i is None else _where(c, i)} | "
+                         f"{'ok' if c.ok else f'**FAIL** ({c.failed})'} |")
+        if self.notes:
+            lines += ["", "Notes:"] + [f"- {n}" for n in self.notes]
+        return "\n".join(lines) + "\n"
+
+    def __str__(self) -> str:
+        return self.table()
+
+    def write(self, out: str | Path) -> list[Path]:
+        """``verify.md``, ``verify.csv`` (one row per check) and ``parting.png`` in ``out``."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "verify.md", self.table())
+        import csv
+        import io
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["observable", "reference", "where", "points", "failed_points", "max_abs",
+                    "max_ratio", "rtol", "atol"])
+        for c in self.checks:
+            fin = c.diff[np.isfinite(c.diff)]
+            w.writerow([c.key, c.reference, c.where, c.points, c.failed,
+                        repr(float(fin.max())) if len(fin) else "nan",
+                        repr(float(np.max(c.ratio))) if len(c.ratio) else "nan",
+                        repr(c.tolerance.rtol), repr(c.tolerance.atol)])
+        atomic_write_text(out / "verify.csv", buf.getvalue())
+        self.files = [out / "verify.md", out / "verify.csv", plot_parting(self, out / "parting.png")]
+        return self.files
+
+
+def _g(v) -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3g}"
+
+
+def _where(c: Check, i: int) -> str:
+    return f"t={c.t[i]:g}, x={c.x[i]:.3g}"
+
+
+# --- references -----------------------------------------------------------------------------
+def _params(data: ResultData):
+    from .parameters import Parameters
+    return Parameters(**data.params)
+
+
+def exact_applies(data: ResultData) -> tuple[bool, float]:
+    """Whether the infinite layer stands for this case, and the ratio that decides it."""
+    from exact.solver import FourierLayer
+    from .parameters import Case
+
+    layer = FourierLayer(_params(data))
+    half = 0.5 * data.params["L"]
+    f = layer.fields(Case.STATIC, None, np.array([0.0, half]))
+    end = max(abs(f["uy"][0, 1]), abs(f["ux"][0, 1]))
+    ratio = float(end / abs(f["uy"][0, 0]))
+    return ratio <= EXACT_END_LIMIT, ratio
+
+
+def exact_reference(data: ResultData) -> Reference:
+    """The exact solution at the result's own times (history) and points (profiles)."""
+    from exact.solver import FourierLayer
+    from .observables import Profile, observe, surface_grid
+    from .parameters import Case
+
+    params = _params(data)
+    case = Case(data.case)
+    layer = FourierLayer(params)
+    probes = data.probes
+    grid = surface_grid(params.L, params.m, probes)
+    # one quadrature for every point asked for: the observables' grid and the profiles' x
+    xs = np.unique(np.concatenate([grid, *(p["x"] for p in data.profiles.values())]))
+    static = case is Case.STATIC
+    f = layer.fields(case, None if static else data.times, xs)
+    on_grid = np.searchsorted(xs, grid)
+    rows = [observe(Profile(grid, *(f[k][i, on_grid] for k in ("ux", "uy", "slope", "dux"))), probes)
+            for i in range(len(data.times))]
+    history = {"t": data.times.copy()}
+    for name in data.observables:
+        history[name] = np.array([r[name] for r in rows])
+    profiles = {}
+    for tt, prof in data.profiles.items():
+        i = 0 if static else int(np.argmin(np.abs(data.times - tt)))
+        at = np.searchsorted(xs, prof["x"])
+        profiles[tt] = {"x": prof["x"], **{k: f[k][i, at] for k in PROFILE_FIELDS if k in prof}}
+    return Reference("exact (Fourier, L = ∞)", "exact", history, profiles)
+
+
+def solver_reference(data: ResultData, solver: str, workdir: Path | None = None) -> Reference:
+    """Our ``solver`` on the result's case (its probes and snapshot times, profiles sampled at
+    160 points per decade), aligned onto the result's times and points."""
+    from .config import parse_config
+    from .driver import run_single
+
+    raw = {k: v for k, v in data.config.items() if k in ("case", "material", "load", "geometry")}
+    raw["solver"] = solver
+    snaps = sorted(data.profiles) if data.case != "static" else []
+    raw["output"] = {"probes": list(data.probes), "snapshots": snaps, "fields": False,
+                     "points_per_decade": 160, "checkpoint_every": 0}
+    if data.case != "static":
+        raw["time"] = {"t_end": float(data.times[-1])}
+    config = parse_config(raw)
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run_single(config, Path(tmp) / solver, force=True, progress=False)
+        run = load_run(Path(tmp) / solver)
+    history = {"t": data.times.copy()}
+    for name in data.observables:
+        history[name] = _align(data.times, run.history["t"], run.history[name])
+    profiles = {}
+    for tt, prof in data.profiles.items():
+        s = next((s for s in run.profiles if s == tt or math.isclose(s, tt, rel_tol=1e-12)), None)
+        if s is None:
+            continue
+        rp = run.profiles[s]
+        profiles[tt] = {"x": prof["x"], **{k: np.interp(prof["x"], rp["x"], rp[k], left=np.nan,
+                                                        right=np.nan)
+                                           for k in PROFILE_FIELDS if k in prof}}
+    name = {"fem": "ridge FEM", "bem": "ridge BEM"}[solver]
+    return Reference(name, solver, history, profiles)
+
+
+# --- the checks -----------------------------------------------------------------------------
+def _place(data: ResultData, ref: Reference, key: str) -> np.ndarray:
+    """Where on the surface a history observable lives, at each time (from the reference)."""
+    n = len(data.times)
+    if key == "uy_max":
+        return np.zeros(n)
+    if (p := probe_of(key)) is not None:
+        return np.full(n, p)
+    if key in ("uy_min", "x_min"):
+        return ref.history.get("x_min", np.full(n, np.nan)) if "x_min" in ref.history else np.full(n, np.nan)
+    return ref.history.get("x_max", np.full(n, np.nan)) if "x_max" in ref.history else np.full(n, np.nan)
+
+
+def _tolerance(key: str, rtol: float | None, per: dict[str, Tolerance],
+               bound: Tolerance | None) -> Tolerance:
+    if key in per:
+        tol = per[key]
+    else:
+        r, a = default_tolerance(key)
+        tol = Tolerance(r if rtol is None else rtol, a)
+    if bound is not None:
+        tol = Tolerance(tol.rtol + bound.rtol, tol.atol + bound.atol)
+    return tol
+
+
+def _checks(data: ResultData, ref: Reference, rtol, per) -> list[Check]:
+    out = []
+    t = data.times
+    for key in data.observables:
+        tol = _tolerance(key, rtol, per, ref.bound(key))
+        r = ref.history[key]
+        allowed = tol.atol + tol.rtol * np.abs(r)
+        out.append(Check(key, ref.name, "history", t, _place(data, ref, key), data.history[key], r,
+                         allowed, tol))
+    for fname in PROFILE_FIELDS:
+        ts, xs, vals, refs, allowed = [], [], [], [], []
+        key = f"profile.{fname}"
+        tol = _tolerance(key, rtol, per, ref.bound(key))
+        for tt, prof in data.profiles.items():
+            if fname not in prof or tt not in ref.profiles:
+                continue
+            r = ref.profiles[tt][fname]
+            scale = np.nanmax(np.abs(r)) if np.any(np.isfinite(r)) else math.nan
+            ts.append(np.full(len(r), tt))
+            xs.append(prof["x"])
+            vals.append(prof[fname])
+            refs.append(r)
+            allowed.append(np.full(len(r), tol.atol + tol.rtol * scale))
+        if ts:
+            out.append(Check(key, ref.name, "profile", np.concatenate(ts), np.concatenate(xs),
+                             np.concatenate(vals), np.concatenate(refs), np.concatenate(allowed), tol))
+    return out
+
+
+def verify(result, rtol: float | None = None, tolerances: str | Path | None = None,
+           with_: tuple[str, ...] | list[str] = (), out: str | Path | None = None) -> Report:
+    """Check a result (a folder in the ridge result format, or a :class:`ridge.api.Result`)
+    against the exact solution (and, with ``with_ = ("fem", "bem")``, our solvers).
+
+    Returns a :class:`Report`; ``report.ok`` is the gate. Malformed input raises
+    :class:`~ridge.schema.ConfigError`. With ``out`` the report is written there
+    (``verify.md``, ``verify.csv``, ``parting.png``).
+    """
+    if rtol is not None and not (isinstance(rtol, (int, float)) and rtol >= 0 and math.isfinite(rtol)):
+        raise ConfigError(f"rtol = {rtol!r}: must be a number in [0, inf)")
+    unknown = [s for s in with_ if s not in REFERENCE_SOLVERS]
+    if unknown:
+        raise ConfigError(f"--with {unknown[0]}: unknown solver; allowed: {', '.join(REFERENCE_SOLVERS)}")
+    path = getattr(result, "path", result)
+    data = load_result(path)
+    _, per = load_tolerances(tolerances, None, None)
+    notes = list(data.notes)
+    refs: list[Reference] = []
+    applies, ratio = exact_applies(data)
+    solvers = list(dict.fromkeys(with_))
+    if applies:
+        refs.append(exact_reference(data))
+    else:
+        if not solvers:
+            solvers = ["fem"]
+        notes.append(f"no exact solution for this case: the infinite layer's static displacement at "
+                     f"the clamped ends |x| = L/2 is {ratio:.2g} of the ridge height (> "
+                     f"{EXACT_END_LIMIT:g}); references: our {', '.join(s.upper() for s in solvers)}")
+    for s in solvers:
+        ref = solver_reference(data, s)
+        bounds = ", ".join(f"{k} rtol {b.rtol:g} atol {b.atol:g}" for k in
+                           dict.fromkeys(["uy_max", *data.observables])
+                           if k in data.history for b in [solver_bound(s, k)])
+        ref.note = (f"our {s.upper()} on the same case; its own error bound (tests/gate/{s}.toml, "
+                    f"from its measured error), added to each tolerance: {bounds}")
+        refs.append(ref)
+    checks = [c for r in refs for c in _checks(data, r, rtol, per)]
+    unused = sorted(set(per) - {c.key for c in checks})
+    if unused:
+        notes.append(f"tolerances for {', '.join(unused)}: no such observable in this result")
+    if not any(c.points for c in checks):
+        raise ConfigError(f"{path}: nothing to compare: every value is NaN")
+    report = Report(data, refs, checks, notes)
+    if out is not None:
+        report.write(out)
+    return report
+
+
+# --- the plot -------------------------------------------------------------------------------
+def plot_parting(report: Report, path: Path) -> Path:
+    """Three panels: the history that parts first (result, reference, allowed band); the profile
+    where it parts first; ``|difference|/allowed`` of every check against time (or x)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = report.parting()
+    hist = [c for c in report.checks if c.where == "history"]
+    prof = [c for c in report.checks if c.where == "profile"]
+    static = report.data.case == "static"
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax = axes[0]
+    c = next((c for c in hist if p and c.key == p["observable"] and c.reference == p["reference"]),
+             hist[0] if hist else None)
+    if c is not None and not static:
+        tpos = c.t[c.t > 0].min() if np.any(c.t > 0) else 1.0
+        ax.fill_between(c.t, c.ref - c.allowed, c.ref + c.allowed, color="C0", alpha=0.25,
+                        label="reference ± allowed")
+        ax.plot(c.t, c.ref, "C0-", label=c.reference)
+        ax.plot(c.t, c.value, "C3--", label=report.data.code)
+        ax.set_xscale("symlog", linthresh=tpos)
+        ax.set_xlabel("t̃ = t G/η (symlog; 0 = 0⁺)")
+        ax.set_ylabel(c.key)
+        if p and p["where"] == "history":
+            ax.axvline(p["t"], color="k", lw=0.8, ls=":")
+            ax.set_title(f"{c.key} parts at t = {p['t']:.3g}", fontsize=10)
+        else:
+            ax.set_title(f"{c.key}: within tolerance" if c.ok else c.key, fontsize=10)
+        ax.legend(fontsize=7)
+    elif hist:
+        ratios = [float(np.max(h.ratio)) for h in hist]
+        ax.bar(range(len(hist)), ratios, color=["C2" if h.ok else "C3" for h in hist])
+        ax.set_xticks(range(len(hist)), [h.key for h in hist], rotation=30, fontsize=7)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_ylabel("|difference| / allowed")
+        ax.set_title("static history: each observable", fontsize=10)
+    ax = axes[1]
+    pc = next((q for q in prof if p and p["where"] == "profile" and q.key == p["observable"]
+               and q.reference == p["reference"]), prof[0] if prof else None)
+    if pc is not None:
+        tt = p["t"] if p and p["where"] == "profile" else pc.t[-1]
+        sel = pc.t == tt
+        x = pc.x[sel]
+        ax.fill_between(x, (pc.ref - pc.allowed)[sel], (pc.ref + pc.allowed)[sel], color="C0",
+                        alpha=0.25, label="reference ± allowed")
+        ax.plot(x, pc.ref[sel], "C0-", label=pc.reference)
+        ax.plot(x, pc.value[sel], "C3--", label=report.data.code)
+        ax.set_xscale("symlog", linthresh=max(report.data.params["m"], 1e-12))
+        ax.set_xlabel("x̃ = x/H (symlog)")
+        ax.set_ylabel(pc.key.split(".", 1)[1])
+        if p and p["where"] == "profile":
+            ax.axvline(p["x"], color="k", lw=0.8, ls=":")
+            ax.set_title(f"{pc.key} at t = {tt:g} parts at x = {p['x']:.3g}", fontsize=10)
+        else:
+            ax.set_title(f"{pc.key} at t = {tt:g}", fontsize=10)
+        ax.legend(fontsize=7)
+    else:
+        ax.axis("off")
+        ax.text(0.5, 0.5, "no profiles.csv", ha="center", transform=ax.transAxes)
+    ax = axes[2]
+    for k, q in enumerate(hist if not static else prof):
+        coord = q.t if not static else q.x
+        r = np.clip(q.ratio, 1e-6, 1e6)
+        order = np.argsort(coord, kind="stable")
+        ax.plot(coord[order], r[order], ("-", "--", ":", "-.")[k % 4], label=f"{q.key} ({q.reference})")
+    ax.axhline(1.0, color="k", lw=1)
+    ax.set_yscale("log")
+    if not static:
+        lin = min((q.t[q.t > 0].min() for q in hist if np.any(q.t > 0)), default=1.0)
+        ax.set_xscale("symlog", linthresh=lin)
+        ax.set_xlabel("t̃ (symlog)")
+    else:
+        ax.set_xscale("symlog", linthresh=max(report.data.params["m"], 1e-12))
+        ax.set_xlabel("x̃ (symlog)")
+    ax.set_ylabel("|difference| / allowed (fails above 1)")
+    ax.set_title("PASS" if report.ok else "FAIL", fontsize=10)
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+    return path

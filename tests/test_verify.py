@@ -1,0 +1,269 @@
+"""``ridge verify``: passes on our own FEM and BEM outputs; fails (exit 1) on a 1 % change of any
+parameter, a sign flip of ``ux``, a time shift by one step; refuses (exit 2, nothing written)
+malformed input; names the first time and place where the curves part; falls back on our FEM
+(with its error bound) when the case has no exact solution.
+
+The perturbed results are the exact solution's own run (error 1e-14, README), so a failure can
+only come from the perturbation; the default tolerances are the format's
+(ridge/result_format.json), 1e-3 on the ridge height."""
+
+import csv
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ridge.cli import main
+from ridge.format import HISTORY_OBSERVABLES, load_result, markdown, write_result
+
+ROOT = Path(__file__).resolve().parent.parent
+GROWTH = ROOT / "configs" / "growth.toml"
+REDUCED = ["--set", "time.t_end=0.5", "--set", "output.snapshots=[0.0, 0.1, 0.5]",
+           "--set", "output.fields=false", "--quiet"]
+PARAMS = {"G": 0.1, "G1": 100.0, "gamma": 0.2, "m": 1e-4, "L": 50.0}   # configs/growth.toml
+
+
+def _run(out, solver, case, *extra):
+    assert main(["run", str(GROWTH), "--out", str(out), "--set", f"solver={solver}",
+                 "--set", f"case={case}", *REDUCED, *extra]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("verify")
+    return {(s, c): _run(base / f"{s}-{c}", s, c) for s in ("fourier", "fem", "bem")
+            for c in ("growth", "static")}
+
+
+def _read(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], [list(map(float, r)) for r in rows[1:]]
+
+
+def _write(path, header, rows):
+    path.write_text("\n".join([",".join(header)] + [",".join(repr(v) for v in r) for r in rows]) + "\n")
+
+
+def _declared(src, dst, case="growth", params=PARAMS, t_end=0.5, code="test code"):
+    """Copy a run's CSVs into a result folder whose run.toml declares ``params``."""
+    dst.mkdir(parents=True)
+    for name in ("history.csv", "profiles.csv"):
+        if (src / name).exists():
+            shutil.copy(src / name, dst / name)
+    lines = [f'code = "{code}"', f'case = "{case}"',
+             f'[material]\nG = {params["G"]!r}\nG1 = {params["G1"]!r}',
+             f'[load]\ngamma = {params["gamma"]!r}\nm = {params["m"]!r}', f'[geometry]\nL = {params["L"]!r}']
+    if case != "static" and t_end is not None:
+        lines.append(f"[time]\nt_end = {t_end!r}")
+    (dst / "run.toml").write_text("\n".join(lines) + "\n")
+    return dst
+
+
+# --- passes on our own solvers --------------------------------------------------------------
+@pytest.mark.fem
+@pytest.mark.parametrize("case", ["growth", "static"])
+@pytest.mark.parametrize("solver", ["fem", "bem"])
+def test_passes_on_our_solvers(runs, tmp_path, solver, case):
+    out = tmp_path / "report"
+    assert main(["verify", str(runs[solver, case]), "--out", str(out), "--quiet"]) == 0
+    text = (out / "verify.md").read_text()
+    assert "PASS" in text and "**FAIL**" not in text
+    # every observable and every profile field was checked, with points
+    with open(out / "verify.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["observable"] for r in rows} >= {*HISTORY_OBSERVABLES, "slope_at_0.01", "slope_at_1",
+                                              "profile.uy", "profile.ux", "profile.slope"}
+    assert all(int(r["points"]) > 0 and int(r["failed_points"]) == 0 for r in rows)
+
+
+# --- fails on a wrong result ----------------------------------------------------------------
+@pytest.mark.parametrize("param", ["G", "G1", "gamma", "m"])
+def test_fails_on_a_one_percent_parameter_change(runs, tmp_path, param):
+    """The result was computed with ``param`` 1 % off what its run.toml declares."""
+    src = _run(tmp_path / "off", "fourier", "growth", "--set", f"{param}={PARAMS[param] * 1.01!r}")
+    res = _declared(src, tmp_path / "declared")
+    out = tmp_path / "report"
+    assert main(["verify", str(res), "--out", str(out), "--quiet"]) == 1
+    assert "**FAIL**" in (out / "verify.md").read_text()
+    # and the same folder passes when it declares what it computed (the failure is the 1 %)
+    ok = _declared(src, tmp_path / "honest", params={**PARAMS, param: PARAMS[param] * 1.01})
+    assert main(["verify", str(ok), "--quiet"]) == 0
+
+
+def test_fails_on_a_sign_flip_of_ux(runs, tmp_path):
+    res = _declared(runs["fourier", "growth"], tmp_path / "flip")
+    for name, col in (("history.csv", "ux_max"), ("profiles.csv", "ux")):
+        header, rows = _read(res / name)
+        j = header.index(col)
+        for r in rows:
+            r[j] = -r[j]
+        _write(res / name, header, rows)
+    out = tmp_path / "report"
+    assert main(["verify", str(res), "--out", str(out), "--quiet"]) == 1
+    fails = {r["observable"] for r in csv.DictReader(open(out / "verify.csv")) if r["failed_points"] != "0"}
+    assert fails == {"ux_max", "profile.ux"}   # only what was flipped
+
+
+def test_fails_on_a_time_shift_by_one_step(runs, tmp_path):
+    """Each row's values reported at the next step's time (profiles left out: history only)."""
+    res = _declared(runs["fourier", "growth"], tmp_path / "shift")
+    (res / "profiles.csv").unlink()
+    header, rows = _read(res / "history.csv")
+    shifted = [[b[0], *a[1:]] for a, b in zip(rows[:-1], rows[1:])]
+    _write(res / "history.csv", header, shifted)
+    assert main(["verify", str(res), "--quiet"]) == 1
+    _write(res / "history.csv", header, rows)   # unshifted, the same folder passes
+    assert main(["verify", str(res), "--quiet"]) == 0
+
+
+def test_names_the_first_time_and_place_the_curves_part(runs, tmp_path):
+    """A 1 % bump of the ridge height from step k on: the report must name t_k and x = 0."""
+    import ridge
+
+    res = _declared(runs["fourier", "growth"], tmp_path / "bump")
+    (res / "profiles.csv").unlink()
+    header, rows = _read(res / "history.csv")
+    k = 40
+    j = header.index("uy_max")
+    for r in rows[k:]:
+        r[j] *= 1.01
+    _write(res / "history.csv", header, rows)
+    report = ridge.verify(res, out=tmp_path / "report")
+    assert not report.ok
+    p = report.parting()
+    assert p["t"] == rows[k][0] and p["x"] == 0.0 and p["observable"] == "uy_max"
+    assert [c.key for c in report.failed] == ["uy_max"]
+    assert f"t = {rows[k][0]:g}" in report.summary_line()
+    png = (tmp_path / "report" / "parting.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+# --- refuses malformed input ----------------------------------------------------------------
+def _edit_csv(name, fn):
+    def edit(res):
+        header, rows = _read(res / name)
+        header, rows = fn(header, rows)
+        _write(res / name, header, rows)
+    return edit
+
+
+def _set_col(col, fn, name="history.csv"):
+    def f(header, rows):
+        j = header.index(col)
+        for i, r in enumerate(rows):
+            r[j] = fn(r[j], i)
+        return header, rows
+    return _edit_csv(name, f)
+
+
+def _toml(old, new):
+    def edit(res):
+        text = (res / "run.toml").read_text()
+        assert old in text
+        (res / "run.toml").write_text(text.replace(old, new))
+    return edit
+
+
+MALFORMED = {
+    "missing case key G1": (_toml("G1 = 100.0\n", ""), "G1 missing"),
+    "missing case": (_toml('case = "growth"\n', ""), "case missing"),
+    "unknown key in run.toml": (_toml('code = "test code"', 'code = "x"\nsolvr = "fem"'), "solvr"),
+    "negative time": (_set_col("t", lambda v, i: v - 1e-3 if i == 0 else v), "t = -0.001"),
+    "time after t_end": (_toml("t_end = 0.5", "t_end = 0.25"), "t_end"),
+    "static case with finite times": (_toml('case = "growth"', 'case = "static"'), "static case"),
+    "times not increasing": (_set_col("t", lambda v, i: 0.3 if i == 5 else v), "increase"),
+    "slope in degrees": (_set_col("slope_at_0.01", lambda v, i: math.degrees(math.atan(v))), "degrees"),
+    "reversed x axis": (_set_col("x_min", lambda v, i: -v), "x_min"),
+    "profile x outside the layer (micrometres)": (_set_col("x", lambda v, i: v * 10, "profiles.csv"), "L/2"),
+    "not a number": (lambda res: (res / "history.csv").write_text(
+        (res / "history.csv").read_text().replace("\n0.0,", "\nzero,", 1)), "not a number"),
+    "duplicate column": (_edit_csv("history.csv", lambda h, r: (h + ["uy_max"], [x + [x[1]] for x in r])),
+                         "appears 2 times"),
+    "malformed probe column": (_edit_csv("history.csv", lambda h, r: ([c.replace("slope_at_1", "slope_at_one")
+                                                                       for c in h], r)), "slope_at_one"),
+    "no observable": (_edit_csv("history.csv", lambda h, r: (["t", "height"], [x[:2] for x in r])),
+                      "no observable"),
+    "profile time not in history": (_set_col("t", lambda v, i: 0.123 if v == 0.1 else v, "profiles.csv"),
+                                    "not a time"),
+    "no history": (lambda res: (res / "history.csv").unlink(), "no history.csv"),
+}
+
+
+@pytest.mark.parametrize("name", list(MALFORMED))
+def test_refuses_malformed_input(runs, tmp_path, capsys, name):
+    edit, needle = MALFORMED[name]
+    res = _declared(runs["fourier", "growth"], tmp_path / "bad")
+    edit(res)
+    out = tmp_path / "report"
+    assert main(["verify", str(res), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not out.exists()   # nothing written
+
+
+def test_unknown_columns_are_noted_and_ignored(runs, tmp_path, capsys):
+    res = _declared(runs["fourier", "growth"], tmp_path / "extra")
+    _edit_csv("history.csv", lambda h, r: (h + ["wall_time"], [x + [1.0] for x in r]))(res)
+    assert main(["verify", str(res)]) == 0
+    assert "column 'wall_time' is not in the format (version 1): ignored" in capsys.readouterr().out
+
+
+# --- no exact solution: a short layer ---------------------------------------------------------
+@pytest.mark.fem
+def test_a_short_layer_is_verified_against_our_fem_with_its_bound(tmp_path):
+    """L = 3: the ends are felt (the exact static displacement at |x| = L/2 is 0.73 of the
+    height), so the FEM is the reference, its gate bound (tests/gate/fem.toml) added; a result
+    made with L 1 % longer than declared (the ridge height moves 0.9 %) fails."""
+    import ridge
+
+    short = ["--set", "output.fields=false", "--quiet", "--set", "case=static", "--set", "solver=bem"]
+    keep = ["t", "uy_max", "uy_min", "slope_at_0.01"]   # what the BEM resolves at L = 3
+
+    def bem_result(L, name):
+        src = tmp_path / f"bem-{name}"
+        assert main(["run", str(GROWTH), "--out", str(src), "--set", f"L={L!r}", *short]) == 0
+        res = _declared(src, tmp_path / name, case="static", params={**PARAMS, "L": 3.0})
+        (res / "profiles.csv").unlink()
+        _edit_csv("history.csv", lambda h, r: (keep, [[x[h.index(c)] for c in keep] for x in r]))(res)
+        return res
+
+    # BEM's uy_max differs from the FEM's by 1.3e-3 at L = 3 (its markers are laid out for L = 50)
+    report = ridge.verify(bem_result(3.0, "same"), rtol=3e-3)
+    assert [r.name for r in report.references] == ["ridge FEM"]
+    assert any("no exact solution" in n for n in report.notes)
+    assert "tests/gate/fem.toml" in report.table() and "uy_max rtol 0.0001" in report.table()
+    assert report.ok, report
+    report = ridge.verify(bem_result(3.03, "longer"), rtol=3e-3)
+    assert not report.ok and [c.key for c in report.failed] == ["uy_max", "uy_min"], report
+
+
+# --- the format -------------------------------------------------------------------------------
+def test_format_doc_is_generated_from_the_schema():
+    """docs/format.md carries the schema's tables verbatim (one place defines the columns)."""
+    assert markdown() in (ROOT / "docs" / "format.md").read_text()
+
+
+def test_our_outputs_are_instances_of_the_format(runs):
+    from ridge.config import load_config
+    from ridge.driver import history_columns
+
+    header = (runs["fem", "growth"] / "history.csv").read_text().splitlines()[0].split(",")
+    assert header == history_columns(load_config(GROWTH)) == ["t", *HISTORY_OBSERVABLES,
+                                                               "slope_at_0.01", "slope_at_1"]
+    data = load_result(runs["fem", "growth"])
+    assert data.notes == [] and data.probes == (0.01, 1.0) and sorted(data.profiles) == [0.0, 0.1, 0.5]
+
+
+def test_write_result_round_trips(tmp_path):
+    x = np.array([-1.0, 0.0, 1.0])
+    write_result(tmp_path / "r", {"case": "static", "material": {"G": 1.0, "G1": 100.0},
+                                  "load": {"gamma": 0.2, "m": 0.01}, "geometry": {"L": 20.0}},
+                 {"t": [math.inf], "uy_max": [0.04]}, {math.inf: {"x": x, "uy": [0.0, 0.04, 0.0]}},
+                 code="round trip")
+    data = load_result(tmp_path / "r")
+    assert data.code == "round trip" and data.params["m"] == 0.01 and data.history["uy_max"][0] == 0.04
+    np.testing.assert_array_equal(data.profiles[math.inf]["x"], x)

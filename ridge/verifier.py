@@ -463,9 +463,10 @@ def plot_parting(report: Report, path: Path) -> Path:
         ax.set_xscale("symlog", linthresh=max(report.data.params["m"], 1e-12))
         ax.set_xlabel("x̃ = x/H (symlog)")
         ax.set_ylabel(pc.key.split(".", 1)[1])
-        if p and p["where"] == "profile":
+        if p and (p["where"] == "profile" or p["t"] == tt) and math.isfinite(p["x"]):
             ax.axvline(p["x"], color="k", lw=0.8, ls=":")
-            ax.set_title(f"{pc.key} at t = {tt:g} parts at x = {p['x']:.3g}", fontsize=10)
+            ax.set_title(f"{pc.key} at t = {tt:g}; parts at x = {p['x']:.3g} ({p['observable']})",
+                         fontsize=10)
         else:
             ax.set_title(f"{pc.key} at t = {tt:g}", fontsize=10)
         ax.legend(fontsize=7)

@@ -19,6 +19,7 @@ APT_PACKAGES=(
   python3-numpy python3-scipy python3-matplotlib python3-meshio
   python3-h5py   # meshio's XDMF writer needs it; python3-meshio only recommends it
   python3-pytest python3-hypothesis python3-tqdm
+  python3-nbclient python3-nbformat python3-ipykernel   # executes examples/*.ipynb in the tests
   xvfb xauth
   libglu1-mesa libgl1 libopengl0 libgomp1 libxcursor1 libxft2 libxinerama1 libxrender1
 )

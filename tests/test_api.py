@@ -1,0 +1,76 @@
+"""The Python API (ridge.run, ridge.reference, ridge.verify) and ridge.testing."""
+
+import pydoc
+import shutil
+
+import numpy as np
+import pytest
+
+import ridge
+from ridge.testing import assert_ridge_matches
+
+SMALL = {"time": {"t_end": 0.05}, "output": {"snapshots": [0.0, 0.05], "fields": False}}
+X = [0.0, 1e-4, 0.01, 0.3, 1.0, 3.0]
+
+
+def test_reference_at_0plus_is_the_elastic_answer_with_modulus_G_plus_G1():
+    """FORMULATION §5: û_y(k, 0⁺) = f̂ A0 with A0 = 1/(c (G+G1) + γs k²), the static answer
+    of a layer of modulus G + G1; to rounding (1e-12 of the height)."""
+    g = ridge.reference({"case": "growth"}, t=[0.0], x=X)
+    s = ridge.reference({"case": "static", "material": {"G": 100.1}}, x=X)
+    for k in ("uy", "ux", "slope"):
+        np.testing.assert_allclose(g[k], s[k], rtol=0, atol=1e-12 * abs(s["uy"][0, 0]))
+
+
+def test_reference_decay_is_static_minus_growth():
+    """Linearity (FORMULATION §1): u_decay(t) = u_static − u_growth(t)."""
+    t = [0.0, 0.01, 0.5, 3.0]
+    d = ridge.reference({"case": "decay"}, t=t, x=X)
+    g = ridge.reference({"case": "growth"}, t=t, x=X)
+    s = ridge.reference({"case": "static"}, x=X)
+    np.testing.assert_allclose(d["uy"], s["uy"] - g["uy"], rtol=0, atol=1e-13)
+    assert d["uy"].shape == (4, len(X))
+
+
+def test_run_returns_a_result_that_verifies(tmp_path):
+    res = ridge.run({"case": "growth", "solver": "bem", **SMALL})
+    assert list(res.history)[:3] == ["t", "uy_max", "uy_min"] and sorted(res.profiles) == [0.0, 0.05]
+    exact = ridge.reference(res, t=res.history["t"], x=[0.0])["uy"][:, 0]
+    err = np.max(np.abs(res.history["uy_max"] / exact - 1))
+    assert 1e-5 < err < 1e-3          # the BEM's measured 5e-4 (tests/gate/bem.toml)
+    report = ridge.verify(res)
+    assert report.ok and report.parting() is None
+    assert assert_ridge_matches(res.path).ok
+
+
+def test_assert_ridge_matches_says_where_and_by_how_much(tmp_path):
+    res = ridge.run({"case": "growth", "solver": "fourier", "material": {"G1": 101.0}, **SMALL},
+                    out=tmp_path / "off")
+    folder = tmp_path / "declared"
+    folder.mkdir()
+    for name in ("history.csv", "profiles.csv"):
+        shutil.copy(res.path / name, folder / name)
+    (folder / "run.toml").write_text('case = "growth"\n[material]\nG = 0.1\nG1 = 100.0\n[load]\n'
+                                     'gamma = 0.2\nm = 1e-4\n[geometry]\nL = 50.0\n')
+    with pytest.raises(AssertionError) as exc:
+        assert_ridge_matches(folder)
+    msg = str(exc.value)
+    # G1 1 % too high: the 0⁺ height, set by G + G1, is 1 % too low from the first row on
+    assert "the curves part first at t = 0, x = 0 in uy_max" in msg
+    assert "uy_max vs exact" in msg and "0.001·scale" in msg
+
+
+def test_bad_input_is_a_config_error(tmp_path):
+    with pytest.raises(ridge.ConfigError, match="rtol"):
+        ridge.verify(tmp_path, rtol=-1)
+    with pytest.raises(ridge.ConfigError, match="no run.toml"):
+        ridge.verify(tmp_path)
+    with pytest.raises(ridge.ConfigError, match="t must be finite"):
+        ridge.reference({"case": "growth"}, t=[-1.0])
+
+
+def test_help_is_enough_to_start():
+    text = pydoc.render_doc(ridge, renderer=pydoc.plaintext)
+    for name in ("ridge.run(", "ridge.reference(", "ridge.verify(", "assert_ridge_matches",
+                 "docs/format.md"):
+        assert name in text

@@ -267,3 +267,18 @@ def test_write_result_round_trips(tmp_path):
     data = load_result(tmp_path / "r")
     assert data.code == "round trip" and data.params["m"] == 0.01 and data.history["uy_max"][0] == 0.04
     np.testing.assert_array_equal(data.profiles[math.inf]["x"], x)
+
+
+def test_with_our_bem_as_a_further_reference(runs, tmp_path):
+    """--with bem: the BEM run on the declared case is a second reference, aligned onto the
+    result's times; the exact run passes it within BEM's bound (tests/gate/bem.toml) + the default."""
+    out = tmp_path / "report"
+    assert main(["verify", str(runs["fourier", "growth"]), "--with", "bem", "--out", str(out),
+                 "--quiet"]) == 0
+    with open(out / "verify.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["reference"] for r in rows} == {"exact (Fourier, L = ∞)", "ridge BEM"}
+    bem = {r["observable"]: r for r in rows if r["reference"] == "ridge BEM"}
+    assert float(bem["uy_max"]["rtol"]) == pytest.approx(2e-3)   # 1e-3 default + 1e-3 bound
+    assert 0.1 < float(bem["uy_max"]["max_ratio"]) < 1             # BEM's 5e-4, really compared
+    assert main(["verify", str(runs["fourier", "growth"]), "--with", "comsol", "--quiet"]) == 2

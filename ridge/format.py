@@ -261,9 +261,11 @@ def _check_can_be_right(r: ResultData, hist_file: Path, prof_file: Path) -> None
     t = r.history["t"]
     half = 0.5 * r.params["L"]
     if r.case == "static":
-        if len(t) != 1 or t[0] != math.inf:
-            bad = t[t != math.inf][0] if np.any(t != math.inf) else t[0]
-            raise ConfigError(f"{hist_file}: t = {bad:g} in a static case: its one row is t = inf")
+        if np.any(t != math.inf):
+            raise ConfigError(f"{hist_file}: t = {t[t != math.inf][0]:g} in a static case: its one "
+                              "row is t = inf")
+        if len(t) != 1:
+            raise ConfigError(f"{hist_file}: {len(t)} rows in a static case: it has one, t = inf")
     else:
         bad = ~np.isfinite(t) | (t < 0)
         if bad.any():

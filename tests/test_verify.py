@@ -35,7 +35,7 @@ def _run(out, solver, case, *extra):
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("verify")
     return {(s, c): _run(base / f"{s}-{c}", s, c) for s in ("fourier", "fem", "bem")
-            for c in ("growth", "static")}
+            for c in ("growth", "static", "decay") if s != "fourier" or c != "decay"}
 
 
 def _read(path):
@@ -65,7 +65,7 @@ def _declared(src, dst, case="growth", params=PARAMS, t_end=0.5, code="test code
 
 # --- passes on our own solvers --------------------------------------------------------------
 @pytest.mark.fem
-@pytest.mark.parametrize("case", ["growth", "static"])
+@pytest.mark.parametrize("case", ["growth", "static", "decay"])
 @pytest.mark.parametrize("solver", ["fem", "bem"])
 def test_passes_on_our_solvers(runs, tmp_path, solver, case):
     out = tmp_path / "report"

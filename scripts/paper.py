@@ -371,31 +371,59 @@ def report(study: Study, findings: dict, agree: list[dict], out: Path, wall: flo
              "solver named in its column, none is typed in. FEM and BEM solve the layer of length "
              "L = 50 with clamped ends; the exact solution is the infinitely long layer.", "",
              "## The paper's findings (FORMULATION §7)", "",
-             "| finding | paper says | " + " | ".join(SOLVER_NAME[s] for s in solvers) + " |",
-             "|---|---|" + "---|" * len(solvers)]
-    claims = {
-        "late-time rate of ũ_g on [2, 6], G̃=0.1": "ũ_g ~ exp(−1.15 t̃) at late times",
-        "late-time rate of ũ_d on [2, 6], G̃=0.1": "ũ_d relaxes like ũ_g",
-        "late-time rate of ũ_g on [2, 6], G̃=0.01": "same rate for several G̃",
-        "late-time rate of ũ_g on [2, 6], G̃=1": "same rate for several G̃",
-        "theta_s at G = 0.1, static (deg)": "θs = 168.6° for G̃ ≤ 10",
-        "|x_min| at 0+ (growth)": "|x_min| ≈ 1 at 0⁺",
-        "|x_max| at 0+ (growth)": "|x_max| ≈ 1 at 0⁺",
-        "|x_min| grows during growth": "|x_min| keeps growing during growth",
-        "|x_min| grows during decay": "… and during decay",
-        "exponent of uy_max(G), G = 100…10⁴": "ũ_y,max ∝ G̃⁻¹ for G̃ ≫ 1",
-        "exponent of x_gamma(G), G = 10…10⁴": "x_γ ∝ G̃⁻¹ for G̃ ≫ 1",
-        "x_gamma at G = 1 (m = 1e-7)": "x_γ ≈ 1e−3 at G̃ = 1",
-        "collapse of slope(0.01) vs t/G, G = 0.01…1, t/G in [0.001, 0.1] (max spread / |slope|)": "slope(x_o=0.01) vs t/G independent of G̃",
-        "collapse of slope(0.01) vs t/G, G = 0.01…1, t/G in [0.001, 5] (max spread / |slope|)": "(until x_o leaves the tip region)",
-        "slope(0.01)/(gamma/2) independent of gamma (max spread)": "slope scales with γ̃",
+             "Each finding sits beside the panel that shows it (click for the full size); the "
+             "panels' data are the `.csv` files beside the PNGs.", "",
+             "| finding | paper says | " + " | ".join(SOLVER_NAME[s] for s in solvers) + " | figure |",
+             "|---|---|" + "---|" * len(solvers) + "---|"]
+    claims = {  # finding -> (the paper's statement, the panels that show it)
+        "late-time rate of ũ_g on [2, 6], G̃=0.1": ("ũ_g ~ exp(−1.15 t̃) at late times", ["fig3e"]),
+        "late-time rate of ũ_d on [2, 6], G̃=0.1": ("ũ_d relaxes like ũ_g", ["fig3f"]),
+        "late-time rate of ũ_g on [2, 6], G̃=0.01": ("same rate for several G̃", ["fig3e"]),
+        "late-time rate of ũ_g on [2, 6], G̃=1": ("same rate for several G̃", ["fig3e"]),
+        "theta_s at G = 0.1, static (deg)": ("θs = 168.6° for G̃ ≤ 10", ["fig4c", "fig4b"]),
+        "|x_min| at 0+ (growth)": ("|x_min| ≈ 1 at 0⁺", ["fig3c"]),
+        "|x_max| at 0+ (growth)": ("|x_max| ≈ 1 at 0⁺", ["fig3c"]),
+        "|x_min| grows during growth": ("|x_min| keeps growing during growth", ["fig3c"]),
+        "|x_min| grows during decay": ("… and during decay", ["fig3d"]),
+        "exponent of uy_max(G), G = 100…10⁴": ("ũ_y,max ∝ G̃⁻¹ for G̃ ≫ 1", ["fig4a"]),
+        "exponent of x_gamma(G), G = 10…10⁴": ("x_γ ∝ G̃⁻¹ for G̃ ≫ 1", ["fig4d"]),
+        "x_gamma at G = 1 (m = 1e-7)": ("x_γ ≈ 1e−3 at G̃ = 1", ["fig4d", "fig4d_inset"]),
+        "collapse of slope(0.01) vs t/G, G = 0.01…1, t/G in [0.001, 0.1] (max spread / |slope|)": (
+            "slope(x_o=0.01) vs t/G independent of G̃", ["fig5c"]),
+        "collapse of slope(0.01) vs t/G, G = 0.01…1, t/G in [0.001, 5] (max spread / |slope|)": (
+            "(until x_o leaves the tip region)", ["fig5c"]),
+        "slope(0.01)/(gamma/2) independent of gamma (max spread)": ("slope scales with γ̃", ["fig5e"]),
     }
-    for key, claim in claims.items():
+    figdir = out / "paper"
+
+    def thumbs(names):
+        return " ".join(f'<a href="paper/{n}.png"><img src="paper/{n}.png" width="240" alt="{n}"></a>'
+                        for n in names if (figdir / f"{n}.png").exists()) or "—"
+
+    for key, (claim, figs) in claims.items():
         vals = []
         for s in solvers:
             v = findings.get(s, {}).get(key)
             vals.append("—" if v is None else (str(v) if isinstance(v, bool) else f"{v:.4g}"))
-        lines.append(f"| {key} | {claim} | " + " | ".join(vals) + " |")
+        cell = lambda text: text.replace("|", "\\|")  # noqa: E731  (|x_min| inside a table)
+        lines.append(f"| {cell(key)} | {cell(claim)} | " + " | ".join(vals) + f" | {thumbs(figs)} |")
+    shown = [  # the paper's findings that are shapes, not numbers: the panels, side by side
+        ("Fig 2: a sharp tip is kept during growth; it rounds off quickly on decay (profiles "
+         "ũ_y, ũ_x at several times; the rendering shows the tip and the Maxwell-arm stress)",
+         ["fig2c", "fig2d", "fig2e", "fig2f"], True),
+        ("Fig 3a, b: ridge height, dimple and in-plane extrema against time, growth and decay",
+         ["fig3a", "fig3b"], False),
+        ("Fig 5a, b, d: the slope against log x during growth settles on Neumann's −γ̃/2 near the "
+         "contact line first; slope(0.01) against t/G̃ at G̃ = 0.01", ["fig5a", "fig5b", "fig5d"], False),
+        ("Fig 6: the same during decay, at x_o = 0.01 and x_o = 1", ["fig6a", "fig6b", "fig6c", "fig6d",
+                                                                    "fig6e"], False),
+    ]
+    lines += ["", "### Findings shown by shape", "", "| finding | figure |", "|---|---|"]
+    for text, figs, render in shown:
+        cell = thumbs(figs)
+        if render and (out / "render" / "ridge_tip.png").exists():
+            cell += ' <a href="render/ridge_tip.png"><img src="render/ridge_tip.png" width="480" alt="tip"></a>'
+        lines.append(f"| {text.replace('|', chr(92) + '|')} | {cell} |")
     lines += ["", "The late-time rate is a local one: the thin-film modes (k → 0) relax at "
               "λ₀ = G1/(G+G1) (units G/η) with an amplitude ∝ k² and λ − λ₀ ∝ k⁴, so "
               "ũ ~ t^(−3/4) e^(−λ₀ t) and the rate fitted on a window [t₁, t₂] exceeds λ₀ by about "

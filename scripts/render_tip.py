@@ -51,7 +51,11 @@ def render(run_dir: Path, out: Path) -> Path:
     u_files = read_series(run_dir / "fields" / "u.pvd")
     h_files = read_series(run_dir / "fields" / "maxwell_stress.pvd")
     times = [t for t in TIMES if any(abs(t - s) < 1e-9 for s in u_files)]
-    plotter = pv.Plotter(shape=(1, len(times)), off_screen=True, window_size=(440 * len(times), 460),
+    # one narrow column after the panels holds the colour bar: inside a panel, VTK clipped its
+    # title at the panel's edge
+    bar_w = 0.4
+    plotter = pv.Plotter(shape=(1, len(times) + 1), col_weights=[1.0] * len(times) + [bar_w],
+                         off_screen=True, window_size=(int(440 * (len(times) + bar_w)), 460),
                          border=False)
     clim = None
     meshes = []
@@ -81,11 +85,7 @@ def render(run_dir: Path, out: Path) -> Path:
         plotter.subplot(0, j)
         plotter.add_mesh(window, scalars="|2h|", cmap="viridis", clim=clim, log_scale=True,
                          show_edges=True, edge_color="white", line_width=0.2, edge_opacity=0.25,
-                         show_scalar_bar=(j == len(meshes) - 1),
-                         scalar_bar_args=dict(title="norm of 2h (γs/H)\n", n_labels=5, fmt="%.0e",
-                                              vertical=True, position_x=0.86, position_y=0.1,
-                                              width=0.1, height=0.75, title_font_size=14,
-                                              label_font_size=12))
+                         show_scalar_bar=False)
         flat = pv.Line((-WINDOW, 0.0, 0.01), (WINDOW, 0.0, 0.01))  # the undeformed surface
         plotter.add_mesh(flat, color="black", line_width=1)
         y_bar = -1.3 * WINDOW
@@ -102,6 +102,14 @@ def render(run_dir: Path, out: Path) -> Path:
         plotter.camera.focal_point = (0.0, -0.2 * WINDOW, 0.0)
         plotter.camera.position = (0.0, -0.2 * WINDOW, 5.0)
         plotter.camera.parallel_scale = 1.3 * WINDOW
+    plotter.subplot(0, len(meshes))
+    plotter.add_mesh(meshes[-1][1], scalars="|2h|", cmap="viridis", clim=clim, log_scale=True,
+                     opacity=0.0, show_scalar_bar=True,
+                     scalar_bar_args=dict(title="", n_labels=5, fmt="%.0e", vertical=True,
+                                          position_x=0.15, position_y=0.08, width=0.7, height=0.72,
+                                          label_font_size=12))
+    # the bar's title as text above it (VTK puts a bar's title over its top label)
+    plotter.add_text("norm of 2h\n(gamma_s/H)", position=(0.12, 0.84), viewport=True, font_size=10)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "ridge_tip.png"
     tmp = out / ".ridge_tip.tmp.png"

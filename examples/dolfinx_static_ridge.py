@@ -19,6 +19,8 @@ from dolfinx import fem, mesh
 from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 
+from fem.compat import taylor_hood_space
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--out", required=True)
 ap.add_argument("--surface-tension", action="store_true")
@@ -33,9 +35,9 @@ if args.graded:  # crowd the elements towards the contact line (x = 0) and the t
     x[:, 0] = np.sign(x[:, 0]) * L / 2 * np.abs(2 * x[:, 0] / L) ** 3
     x[:, 1] = -np.abs(x[:, 1]) ** 2
 
-P2 = ufl.VectorElement("Lagrange", domain.ufl_cell(), 2)
-P1 = ufl.FiniteElement("Lagrange", domain.ufl_cell(), 1)
-W = fem.FunctionSpace(domain, P2 * P1)
+# Taylor-Hood P2-P1; the one call whose spelling differs between dolfinx releases (0.5:
+# ufl.VectorElement * ufl.FiniteElement; 0.9+: basix.ufl.mixed_element), see fem/compat.py
+W = taylor_hood_space(domain)
 V, _ = W.sub(0).collapse()
 
 clamped = mesh.locate_entities_boundary(domain, 1, lambda x: np.isclose(x[1], -1.0) | np.isclose(np.abs(x[0]), L / 2))

@@ -53,7 +53,7 @@ def test_csv_import(tmp_path):
 
 def test_notebook_growth_history(tmp_path):
     sys.path.insert(0, str(Path(__file__).parent))
-    from notebook import execute
+    from nbrun import execute
 
     nb = execute(EX / "growth_history.ipynb", tmp_path)
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]

@@ -3,9 +3,8 @@
     ridge run CONFIG.toml --out DIR [--set section.key=value ...] [--force] [--quiet] [--resume]
     ridge compare REF_DIR DIR [DIR ...] [--rtol R] [--atol A] [--tolerances T.toml] [--out OUT]
     ridge converge STUDY.toml [...] [--out DIR]
-    ridge verify DIR [--tolerances T.toml] [--rtol R] [--out REPORT_DIR] [--with fem,bem]
 
-Exit codes: 0 done; 1 a solver failed or (compare, verify) a tolerance was exceeded (what it computed is kept, the message names the step);
+Exit codes: 0 done; 1 a solver failed or (compare) a tolerance was exceeded (what it computed is kept, the message names the step);
 2 bad input (one line naming the key, the value and the allowed range; nothing written).
 """
 

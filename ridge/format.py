@@ -164,6 +164,13 @@ def _read_case(path: Path) -> tuple[dict, str]:
         where = f"{path}/summary.json"
     else:
         raise ConfigError(f"{path}: no {SCHEMA['case_file']['file']} (the case); see docs/format.md")
+    material = raw.get("material", {})
+    extra = sorted(set(material) - {"G", "G1"}) if isinstance(material, dict) else []
+    if extra and not (extra == ["model"] and material.get("model") == "zener"):
+        # the exact reference of this module is the Zener layer's; another material would be
+        # checked against the wrong solution: refuse rather than answer wrongly
+        raise ConfigError(f"{where}: [material] {extra[0]} = {material[extra[0]]!r}: format version "
+                          f"{VERSION} verifies the Zener layer ([material] G, G1) only")
     for key in _REQUIRED:
         section, _, name = key.rpartition(".")
         table = raw.get(section, {}) if section else raw

@@ -171,6 +171,8 @@ def _toml(old, new):
 MALFORMED = {
     "missing case key G1": (_toml("G1 = 100.0\n", ""), "G1 missing"),
     "missing case": (_toml('case = "growth"\n', ""), "case missing"),
+    "a material the format does not verify": (_toml("G1 = 100.0\n", 'G1 = 100.0\nmodel = "prony"\n'),
+                                              "Zener layer"),
     "unknown key in run.toml": (_toml('code = "test code"', 'code = "x"\nsolvr = "fem"'), "solvr"),
     "negative time": (_set_col("t", lambda v, i: v - 1e-3 if i == 0 else v), "t = -0.001"),
     "time after t_end": (_toml("t_end = 0.5", "t_end = 0.25"), "t_end"),

@@ -164,8 +164,12 @@ def _read_case(path: Path) -> tuple[dict, str]:
     else:
         raise ConfigError(f"{path}: no {SCHEMA['case_file']['file']} (the case); see docs/format.md")
     material = raw.get("material", {})
-    extra = sorted(set(material) - {"G", "G1"}) if isinstance(material, dict) else []
-    if extra and not (extra == ["model"] and material.get("model") == "zener"):
+    # the Zener layer may also be written with its defaults spelled out (our own summaries do)
+    zener_defaults = {"model": "zener", "prestretch": 1.0}
+    extra = sorted(k for k in material if k not in ("G", "G1")
+                   and not (k in zener_defaults and material[k] == zener_defaults[k])) \
+        if isinstance(material, dict) else []
+    if extra:
         # the exact reference of this module is the Zener layer's; another material would be
         # checked against the wrong solution: refuse rather than answer wrongly
         raise ConfigError(f"{where}: [material] {extra[0]} = {material[extra[0]]!r}: format version "

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .observables import OBSERVABLES
-from .output import atomic_write_text, save_figure
+from .output import atomic_write_text, fmt, save_figure
 from .schema import ConfigError
 
 __all__ = ["Run", "load_run", "compare_runs", "Difference", "Tolerance", "load_tolerances",
@@ -292,7 +292,7 @@ def write_report(runs: list[Run], diffs: list[Difference], out: Path) -> list[Pa
     table = markdown_table(runs, diffs)
     atomic_write_text(out / "compare.md", table)
     rows = ["observable,run,where,max_abs,max_rel,points,failed_points"]
-    rows += [f"{d.observable},{d.run},{d.where},{d.max_abs!r},{d.max_rel!r},{d.points},{d.failed_points}"
+    rows += [f"{d.observable},{d.run},{d.where},{fmt(d.max_abs)},{fmt(d.max_rel)},{d.points},{d.failed_points}"
              for d in diffs]
     atomic_write_text(out / "compare.csv", "\n".join(rows) + "\n")
     return [out / "compare.md", out / "compare.csv", *plot_overlays(runs, out)]

@@ -33,7 +33,7 @@ import numpy as np
 from .compare import _align, load_run
 from .config import apply_overrides, parse_config, read_toml
 from .driver import run_single
-from .output import atomic_write_text, save_figure, write_json
+from .output import atomic_write_text, fmt, save_figure, write_json
 from .schema import ConfigError
 
 __all__ = ["run_study", "observed_order"]
@@ -161,7 +161,7 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False) ->
     out.mkdir(parents=True, exist_ok=True)
     cols = ["value", "h", "x", "wall_s"] + [c for n in names for c in (n, f"{n}_pointwise")]
     atomic_write_text(out / "errors.csv", "\n".join(
-        [",".join(cols)] + [",".join(repr(r[c]) if isinstance(r[c], float) else str(r[c]) for c in cols)
+        [",".join(cols)] + [",".join(fmt(r[c]) for c in cols)
                             for r in rows]) + "\n")
     write_json(out / "orders.json", result)
     _plot(result, names, out / f"{name}.png")

@@ -30,7 +30,8 @@ def fmt(v) -> str:
     if isinstance(v, float):
         if math.isnan(v):
             return "nan"
-        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+        # repr of the Python float: under numpy 2, repr(np.float64(x)) is "np.float64(x)"
+        return repr(float(v)) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
     return str(v)
 
 

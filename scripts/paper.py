@@ -34,7 +34,7 @@ from ridge.compare import Run, load_run  # noqa: E402
 from ridge.config import parse_config  # noqa: E402
 from ridge.driver import run_single  # noqa: E402
 from ridge.observables import late_time_rate, rescaled_height  # noqa: E402
-from ridge.output import atomic_write_text, save_figure, write_json  # noqa: E402
+from ridge.output import atomic_write_text, fmt, save_figure, write_json  # noqa: E402
 
 SOLVER_STYLE = {"fourier": dict(ls="-", lw=2.2, alpha=0.45), "fem": dict(ls="--", lw=1.3),
                 "bem": dict(ls=":", lw=1.6)}
@@ -148,7 +148,7 @@ def fig2(study: Study, out: Path, findings: dict):
         t = np.array([-1.0, -1e-9, 0.0, 6.0])
         g = np.array([0, 0, 1, 1]) if case == "growth" else np.array([1, 1, 0, 0])
         p.ax.step(t, g, where="post", color="k")
-        p.rows += [f"load,{case},{a!r},{b!r}" for a, b in zip(t, g)]
+        p.rows += [f"load,{case},{fmt(float(a))},{int(b)}" for a, b in zip(t, g)]
         p.ax.set_xlim(-1, 6)
         save_figure(p.fig, out / f"{p.name}.png")
         plt.close(p.fig)

@@ -20,10 +20,11 @@ gmsh model → mesh                   ``io.gmshio.model_to_mesh`` 0.9: same; 0.1
 geometry dofmap                     ``AdjacencyList``           0.9: ndarray; 0.10+: ``dofmaps``
 PETSc vector of a Function          ``f.vector``                ``f.x.petsc_vec``
 ``assemble_matrix`` diagonal        ``diagonal=``               0.9: ``diagonal=``; 0.10+ ``diag=``
-vector for a space                  ``la.create_petsc_vector``  0.10+: ``la.petsc.create_vector``
+vector for a space                  ``la.create_petsc_vector``  0.11: ``la.petsc.create_vector
+                                                                ([(map, bs)])``
 interpolation points                ``element.interpolation_    a property
                                     points()`` (method)
-``collapse()`` map                  ``list``                    ``ndarray``
+``collapse()`` map                  ``list``                    ``ndarray`` (0.11: ``(1, n)``)
 field files                         ``io.VTKFile`` (``.pvd``)   ``io.VTXWriter`` (ADIOS2, ``.bp``)
                                                                 when built with ADIOS2
 ==================================  ==========================  ===============================
@@ -42,7 +43,7 @@ import numpy as np
 __all__ = ["dolfinx_version", "cell_name", "element", "mixed_element", "function_space",
            "scalar_space", "vector_space", "tensor_dg_space", "taylor_hood_space", "collapse",
            "mesh_from_gmsh", "geometry_dofmap", "petsc_vec", "assemble_matrix", "create_vector",
-           "interpolation_points", "has_adios2", "field_format", "field_writer", "FieldWriter"]
+           "interpolation_points", "gmres_is_bitwise_reproducible", "has_adios2", "field_format", "field_writer", "FieldWriter"]
 
 
 def dolfinx_version() -> str:
@@ -137,7 +138,7 @@ def collapse(subspace):
     """``(space, map)``: the collapsed sub-space and, as an int32 array, the parent DOF of each
     of its DOFs."""
     space, dofs = subspace.collapse()
-    return space, np.asarray(dofs, dtype=np.int32)
+    return space, np.asarray(dofs, dtype=np.int32).ravel()  # 0.11: shape (1, n)
 
 
 def interpolation_points(space) -> np.ndarray:
@@ -205,12 +206,23 @@ def create_vector(space):
     of a form on ``space`` uses)."""
     imap, bs = space.dofmap.index_map, space.dofmap.index_map_bs
     try:
-        la_petsc = importlib.import_module("dolfinx.la.petsc")
-        return la_petsc.create_vector(imap, bs)
-    except (ImportError, AttributeError):
+        create = importlib.import_module("dolfinx.la.petsc").create_vector
+    except (ImportError, AttributeError):  # 0.5-0.9
         from dolfinx import la
 
         return la.create_petsc_vector(imap, bs)
+    if next(iter(inspect.signature(create).parameters)) == "maps":  # 0.11: [(map, bs), ...]
+        return create([(imap, bs)])
+    return create(imap, bs)
+
+
+def gmres_is_bitwise_reproducible() -> bool:
+    """Whether two PETSc GMRES solver instances give bit-identical iterates. From PETSc 3.20
+    GMRES orthogonalises with BLAS gemv on contiguous work vectors (``-vec_mdot_use_gemv``),
+    whose rounding depends on their memory alignment: new instances differ in the last bits."""
+    from petsc4py import PETSc
+
+    return tuple(PETSc.Sys.getVersion()) < (3, 20, 0)
 
 
 # --- field output -----------------------------------------------------------------------------

@@ -224,7 +224,12 @@ def test_mesh_convergence_at_the_instantaneous_modulus():
 def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     """state() after step k, then run(start=…) on a new solver: the same profiles, bit for
     bit (the first factorisation is redone on the same matrix, so MUMPS's analysis and every
-    later factor are the same)."""
+    later factor are the same) — where PETSc's GMRES is bitwise reproducible. From PETSc 3.20
+    GMRES orthogonalises with BLAS gemv on contiguous work vectors, whose rounding depends on
+    their memory alignment, so a new solver instance differs in the last bits: there the
+    bound is round-off, 1e-12 of max |u_y| (measured ≤ 3e-15 on dolfinx 0.9 / PETSc 3.22; the
+    block-start GMRES tolerance is 1e-12, and the recursion does not amplify differences)."""
+    from fem.compat import gmres_is_bitwise_reproducible
     from fem.solver import create
 
     cfg = load_config(None, ['solver="fem"', f'case="{case}"', "time.t_end=0.01",
@@ -240,8 +245,11 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     again = create(cfg, x, grid)
     resumed = list(again.run(start=saved))
     assert len(resumed) == len(full) - k - 1
+    bound = 0.0 if gmres_is_bitwise_reproducible() else \
+        1e-12 * max(np.max(np.abs(ref.uy)) for ref in full)
     for (t, prof), ref in zip(resumed, full[k + 1:]):
-        assert np.array_equal(prof.uy, ref.uy) and np.array_equal(prof.slope, ref.slope)
+        assert np.max(np.abs(prof.uy - ref.uy)) <= bound, t
+        assert np.max(np.abs(prof.slope - ref.slope)) <= bound * 10, t  # slope ~ 10 u_y here
 
 
 def test_soft_layer_long_growth_does_not_exhaust_mumps_workspace():

@@ -226,9 +226,10 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     bit (the first factorisation is redone on the same matrix, so MUMPS's analysis and every
     later factor are the same) — where PETSc's GMRES is bitwise reproducible. From PETSc 3.20
     GMRES orthogonalises with BLAS gemv on contiguous work vectors, whose rounding depends on
-    their memory alignment, so a new solver instance differs in the last bits: there the
-    bound is round-off, 1e-12 of max |u_y| (measured ≤ 3e-15 on dolfinx 0.9 / PETSc 3.22; the
-    block-start GMRES tolerance is 1e-12, and the recursion does not amplify differences)."""
+    their memory alignment, so a new solver instance's block-start GMRES stops at another
+    iterate within its tolerance ``[fem] block_start_rtol`` (1e-12): there the bound is 100×
+    that tolerance relative to the largest |u_y| and |slope| (measured on dolfinx 0.9 / PETSc
+    3.22: 9e-13 in u_y, 7e-12 in the slope; 0 in some runs: it depends on the alignment)."""
     from fem.compat import gmres_is_bitwise_reproducible
     from fem.solver import create
 
@@ -245,11 +246,12 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     again = create(cfg, x, grid)
     resumed = list(again.run(start=saved))
     assert len(resumed) == len(full) - k - 1
-    bound = 0.0 if gmres_is_bitwise_reproducible() else \
-        1e-12 * max(np.max(np.abs(ref.uy)) for ref in full)
+    rel = 0.0 if gmres_is_bitwise_reproducible() else 100 * cfg.section("fem").block_start_rtol
+    uy_scale = max(np.max(np.abs(ref.uy)) for ref in full)
+    slope_scale = max(np.max(np.abs(ref.slope)) for ref in full)
     for (t, prof), ref in zip(resumed, full[k + 1:]):
-        assert np.max(np.abs(prof.uy - ref.uy)) <= bound, t
-        assert np.max(np.abs(prof.slope - ref.slope)) <= bound * 10, t  # slope ~ 10 u_y here
+        assert np.max(np.abs(prof.uy - ref.uy)) <= rel * uy_scale, t
+        assert np.max(np.abs(prof.slope - ref.slope)) <= rel * slope_scale, t
 
 
 def test_soft_layer_long_growth_does_not_exhaust_mumps_workspace():

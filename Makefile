@@ -1,8 +1,10 @@
 # Two commands on a fresh Debian 12 machine, as root:  `make run`  and  `make test`.
 # Each installs what is missing first (scripts/bootstrap.sh: apt, a venv, PyPI extras).
 
-PY      := .venv/bin/python
-RIDGE   := .venv/bin/ridge
+# Another FEniCSx (conda-forge, docker): `make test PY=python RIDGE=ridge SETUP=` skips the venv.
+PY      ?= .venv/bin/python
+RIDGE   ?= .venv/bin/ridge
+SETUP   ?= setup
 PYTEST  := $(PY) -m pytest
 OUT     ?= out
 
@@ -10,40 +12,52 @@ OUT     ?= out
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
+# Open MPI 5+ (Debian 13) warns about every network interface its TCP transport probes;
+# one machine needs only the loopback (harmless on Open MPI 4).
+export OMPI_MCA_btl_tcp_if_include := lo
 # One thread per MPI rank: the machine has two cores.
 export OMP_NUM_THREADS := 1
 
-.PHONY: setup run test test-all paper bench converge clean
+.PHONY: setup run test test-all test-trixie test-sid paper bench converge clean
 GROWTH  := configs/growth.toml
 
 setup:
 	@bash scripts/bootstrap.sh
 
 ## make run: the main job — the paper's growth case by the exact, FEM and BEM solvers, compared
-run: setup
+run: $(SETUP)
 	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/fourier --force
 	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/fem --force --set solver=fem
 	$(RIDGE) run $(GROWTH) --out $(OUT)/growth/bem --force --set solver=bem
 	$(RIDGE) compare $(OUT)/growth/fourier $(OUT)/growth/fem $(OUT)/growth/bem --out $(OUT)/growth/compare
 
 ## make test: the fast suite (seconds each), including the mpirun -n 2 checks
-test: setup
+test: $(SETUP)
 	$(PYTEST) -q -m "not slow"
 
+## make test-trixie: `make test` inside a Debian 13 chroot (dolfinx 0.9.0; the gating CI stage).
+## Builds the chroot under /var/cache/ridge/trixie the first time (as root), reuses it after.
+test-trixie:
+	bash scripts/debian_stage.sh trixie
+
+## make test-sid: the same on Debian unstable (dolfinx 0.11; not gating)
+test-sid:
+	bash scripts/debian_stage.sh sid
+
 ## make test-all: everything, including the long studies marked slow
-test-all: setup
+test-all: $(SETUP)
 	$(PYTEST) -q
 
 ## make paper: every panel of the paper's Figs 2-6 and results/REPORT.md (about 10 minutes)
-paper: setup
+paper: $(SETUP)
 	$(PY) scripts/paper.py --out results --runs $(OUT)/paper-runs
 
 ## make bench: timings, FEM breakdown, BEM recursion vs history sum, accuracy-cost curves
-bench: setup
+bench: $(SETUP)
 	$(PY) scripts/bench.py
 
 ## make converge: the refinement studies of results/convergence/*.toml (several minutes)
-converge: setup
+converge: $(SETUP)
 	$(RIDGE) converge results/convergence/*.toml
 
 clean:

@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
-# Install everything the project needs on a fresh Debian 12 machine, as root, idempotently.
+# Install everything the project needs on a fresh Debian 12 or 13 machine, as root, idempotently.
 #
-#   1. Debian packages: FEniCSx (dolfinx 0.5.2, ufl, petsc4py, MUMPS, OpenMPI) and the
-#      scientific Python stack, plus the shared libraries the PyPI gmsh/vtk wheels link to.
+#   1. Debian packages: FEniCSx (dolfinx 0.5.2 on Debian 12, 0.9.0 on Debian 13; ufl,
+#      petsc4py, MUMPS, Open MPI) and the scientific Python stack, plus the shared libraries
+#      the PyPI gmsh/vtk wheels link to.
 #   2. A virtual environment that sees Debian's packages (--system-site-packages).
-#   3. From PyPI only what Debian lacks or has too old (gmsh 4.8 in Debian; no pyvista),
+#   3. From PyPI only what Debian lacks or has too old, at pinned versions: gmsh (Debian 12
+#      has 4.8; Debian 13's python3-gmsh 4.13 would do, but one pinned gmsh on every release
+#      makes the same mesh from the same [mesh] settings, so runs on different FEniCSx
+#      releases are comparable and share mesh-cache keys) and pyvista (not in Debian 12),
 #      under a constraints file pinning Debian's numpy, scipy, petsc4py, mpi4py and
 #      matplotlib, so pip can never replace them.
 #   4. The project itself, editable, for the `ridge` console script.
+#
+# Network steps (apt, pip) are retried; RETRIES (default 4) sets how often.
 #
 # A second run finds everything in place and returns in about a second.
 set -euo pipefail
@@ -22,7 +28,17 @@ APT_PACKAGES=(
   xvfb xauth
   libglu1-mesa libgl1 libopengl0 libgomp1 libxcursor1 libxft2 libxinerama1 libxrender1
 )
-PYPI_PACKAGES=(gmsh pyvista)
+PYPI_PACKAGES=(gmsh==4.15.2 pyvista==0.49.3)
+
+retry() {
+  local n=1 max=${RETRIES:-4}
+  until "$@"; do
+    ((n >= max)) && { echo "bootstrap: failed $max times: $*" >&2; return 1; }
+    echo "bootstrap: attempt $n failed; retrying in $((10 * n)) s: $*" >&2
+    sleep $((10 * n))
+    n=$((n + 1))
+  done
+}
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -31,8 +47,8 @@ done
 if ((${#missing[@]})); then
   echo "bootstrap: installing Debian packages: ${missing[*]}"
   export DEBIAN_FRONTEND=noninteractive
-  apt-get update -q
-  apt-get install -y -q --no-install-recommends "${missing[@]}"
+  retry apt-get -o Acquire::Retries=3 update -q
+  retry apt-get -o Acquire::Retries=3 install -y -q --no-install-recommends "${missing[@]}"
 fi
 
 if [ ! -x "$VENV/bin/python" ]; then
@@ -52,12 +68,15 @@ for name in ("numpy", "scipy", "petsc4py", "mpi4py", "matplotlib", "meshio"):
 PY
 
 need_pip=0
-for p in "${PYPI_PACKAGES[@]}"; do
-  "$VENV/bin/python" -c "import importlib.metadata as m, sys; m.version(sys.argv[1])" "$p" 2>/dev/null || need_pip=1
+for p in "${PYPI_PACKAGES[@]}"; do  # installed at the pinned version (name==version)?
+  "$VENV/bin/python" -c "import importlib.metadata as m, sys
+n, v = sys.argv[1].split('==')
+sys.exit(m.version(n) != v)" "$p" 2>/dev/null || need_pip=1
 done
 if ((need_pip)); then
   echo "bootstrap: installing from PyPI: ${PYPI_PACKAGES[*]} (constrained by $constraints)"
-  "$VENV/bin/pip" install -q --disable-pip-version-check -c "$constraints" "${PYPI_PACKAGES[@]}"
+  retry "$VENV/bin/pip" install -q --disable-pip-version-check --retries 5 -c "$constraints" \
+    "${PYPI_PACKAGES[@]}"
 fi
 
 if ! "$VENV/bin/python" -c "import ridge" 2>/dev/null || [ ! -x "$VENV/bin/ridge" ]; then

@@ -53,7 +53,8 @@ def test_geometry_dofmap_covers_the_unit_square(mesh):
     n_local = mesh.topology.index_map(2).size_local
     assert tri.shape[1] == 3
     p = mesh.geometry.x[tri[:n_local], :2]
-    area = 0.5 * np.abs(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])).sum()
+    a, b = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()
     assert math.isclose(mesh.comm.allreduce(area), 1.0, rel_tol=1e-14)  # round-off of 32 cells
 
 

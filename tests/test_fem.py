@@ -227,9 +227,11 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     later factor are the same) — where PETSc's GMRES is bitwise reproducible. From PETSc 3.20
     GMRES orthogonalises with BLAS gemv on contiguous work vectors, whose rounding depends on
     their memory alignment, so a new solver instance's block-start GMRES stops at another
-    iterate within its tolerance ``[fem] block_start_rtol`` (1e-12): there the bound is 100×
+    iterate within its tolerance ``[fem] block_start_rtol`` (1e-12): there the bound is 1000×
     that tolerance relative to the largest |u_y| and |slope| (measured on dolfinx 0.9 / PETSc
-    3.22: 9e-13 in u_y, 7e-12 in the slope; 0 in some runs: it depends on the alignment)."""
+    3.22: 9e-13 in u_y, 7e-12 in the slope, 0 in some runs: it depends on the alignment;
+    dolfinx 0.11 / PETSc 3.25: 1.4e-10 in the slope). A wrong restored state is off by far
+    more (the step's whole increment, ≥ 1e-4 relative here)."""
     from fem.compat import gmres_is_bitwise_reproducible
     from fem.solver import create
 
@@ -246,7 +248,7 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     again = create(cfg, x, grid)
     resumed = list(again.run(start=saved))
     assert len(resumed) == len(full) - k - 1
-    rel = 0.0 if gmres_is_bitwise_reproducible() else 100 * cfg.section("fem").block_start_rtol
+    rel = 0.0 if gmres_is_bitwise_reproducible() else 1000 * cfg.section("fem").block_start_rtol
     uy_scale = max(np.max(np.abs(ref.uy)) for ref in full)
     slope_scale = max(np.max(np.abs(ref.slope)) for ref in full)
     for (t, prof), ref in zip(resumed, full[k + 1:]):

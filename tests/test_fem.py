@@ -230,8 +230,7 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     iterate within its tolerance ``[fem] block_start_rtol`` (1e-12): there the bound is 1000×
     that tolerance relative to the largest |u_y| and |slope| (measured on dolfinx 0.9 / PETSc
     3.22: 9e-13 in u_y, 7e-12 in the slope, 0 in some runs: it depends on the alignment;
-    dolfinx 0.11 / PETSc 3.25: 1.4e-10 in the slope). A wrong restored state is off by far
-    more (the step's whole increment, ≥ 1e-4 relative here)."""
+    dolfinx 0.11 / PETSc 3.25: 1.4e-10 in the slope)."""
     from fem.compat import gmres_is_bitwise_reproducible
     from fem.solver import create
 

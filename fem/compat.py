@@ -43,7 +43,7 @@ import numpy as np
 __all__ = ["dolfinx_version", "cell_name", "element", "mixed_element", "function_space",
            "scalar_space", "vector_space", "tensor_dg_space", "taylor_hood_space", "collapse",
            "mesh_from_gmsh", "geometry_dofmap", "petsc_vec", "assemble_matrix", "create_vector",
-           "interpolation_points", "gmres_is_bitwise_reproducible", "has_adios2", "field_format", "field_writer", "FieldWriter"]
+           "interpolation_points", "reproducible_krylov", "has_adios2", "field_format", "field_writer", "FieldWriter"]
 
 
 def dolfinx_version() -> str:
@@ -216,13 +216,20 @@ def create_vector(space):
     return create(imap, bs)
 
 
-def gmres_is_bitwise_reproducible() -> bool:
-    """Whether two PETSc GMRES solver instances give bit-identical iterates. From PETSc 3.20
-    GMRES orthogonalises with BLAS gemv on contiguous work vectors (``-vec_mdot_use_gemv``),
-    whose rounding depends on their memory alignment: new instances differ in the last bits."""
+def reproducible_krylov() -> None:
+    """Make PETSc's Krylov solvers bitwise reproducible between solver instances. From PETSc
+    3.20, VecMDot/VecMAXPY (GMRES's Gram–Schmidt) use BLAS gemv on contiguous work vectors,
+    whose rounding depends on their memory alignment: a new GMRES instance then stops at an
+    iterate differing in the last bits (measured on PETSc 3.22: up to 8e-11 relative in the
+    slope after a resume). The options below restore the per-vector kernels. PETSc reads
+    them once, at the first Krylov work vectors of the process: call this before any KSP is
+    set up (earlier PETSc has neither path nor option)."""
     from petsc4py import PETSc
 
-    return tuple(PETSc.Sys.getVersion()) < (3, 20, 0)
+    if tuple(PETSc.Sys.getVersion()) >= (3, 20, 0):
+        opts = PETSc.Options()
+        opts["vec_mdot_use_gemv"] = 0
+        opts["vec_maxpy_use_gemv"] = 0
 
 
 # --- field output -----------------------------------------------------------------------------

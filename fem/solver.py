@@ -129,6 +129,9 @@ class FemSolver:
 
         from .sampling import TopSampler
 
+        # before PETSc reads the options (at its first Krylov work vectors): a resumed run
+        # equals the uninterrupted one bit for bit
+        compat.reproducible_krylov()
         p, T = self.params, self.info["timings"]
         t0 = time.perf_counter()
         mesh, _cell_tags, facet_tags, groups, minfo = load_mesh(self.comm, self.mesh_options, p.L)

@@ -224,14 +224,9 @@ def test_mesh_convergence_at_the_instantaneous_modulus():
 def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     """state() after step k, then run(start=…) on a new solver: the same profiles, bit for
     bit (the first factorisation is redone on the same matrix, so MUMPS's analysis and every
-    later factor are the same) — where PETSc's GMRES is bitwise reproducible. From PETSc 3.20
-    GMRES orthogonalises with BLAS gemv on contiguous work vectors, whose rounding depends on
-    their memory alignment, so a new solver instance's block-start GMRES stops at another
-    iterate within its tolerance ``[fem] block_start_rtol`` (1e-12): there the bound is 1000×
-    that tolerance relative to the largest |u_y| and |slope| (measured on dolfinx 0.9 / PETSc
-    3.22: 9e-13 in u_y, 7e-12 in the slope, 0 in some runs: it depends on the alignment;
-    dolfinx 0.11 / PETSc 3.25: 1.4e-10 in the slope)."""
-    from fem.compat import gmres_is_bitwise_reproducible
+    later factor are the same; the block-start GMRES is made reproducible across solver
+    instances by :func:`fem.compat.reproducible_krylov` — without it PETSc 3.22 differed by up
+    to 8e-11 relative in the slope)."""
     from fem.solver import create
 
     cfg = load_config(None, ['solver="fem"', f'case="{case}"', "time.t_end=0.01",
@@ -247,12 +242,8 @@ def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     again = create(cfg, x, grid)
     resumed = list(again.run(start=saved))
     assert len(resumed) == len(full) - k - 1
-    rel = 0.0 if gmres_is_bitwise_reproducible() else 1000 * cfg.section("fem").block_start_rtol
-    uy_scale = max(np.max(np.abs(ref.uy)) for ref in full)
-    slope_scale = max(np.max(np.abs(ref.slope)) for ref in full)
     for (t, prof), ref in zip(resumed, full[k + 1:]):
-        assert np.max(np.abs(prof.uy - ref.uy)) <= rel * uy_scale, t
-        assert np.max(np.abs(prof.slope - ref.slope)) <= rel * slope_scale, t
+        assert np.array_equal(prof.uy, ref.uy) and np.array_equal(prof.slope, ref.slope)
 
 
 def test_soft_layer_long_growth_does_not_exhaust_mumps_workspace():

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from .observables import OBSERVABLES, probe_of_column
-from .output import atomic_write_text, save_figure
+from .output import atomic_write_text, fmt, save_figure
 from .schema import ConfigError, clip, shown
 
 __all__ = ["Run", "load_run", "compare_runs", "Difference", "Tolerance", "load_tolerances",
@@ -585,8 +585,8 @@ def write_report(runs: list[Run], diffs: list[Difference], out: Path, plots: boo
     w.writerow(["observable", "run", "where", "max_abs", "max_rel", "points", "failed_points",
                 "rtol", "atol", "verdict"])
     for d in diffs:
-        w.writerow([d.observable, d.run, d.where, repr(d.max_abs), repr(d.max_rel), d.points,
-                    d.failed_points, "" if d.tolerance is None else repr(d.tolerance.rtol),
-                    "" if d.tolerance is None else repr(d.tolerance.atol), d.verdict])
+        w.writerow([d.observable, d.run, d.where, fmt(d.max_abs), fmt(d.max_rel), d.points,
+                    d.failed_points, "" if d.tolerance is None else fmt(d.tolerance.rtol),
+                    "" if d.tolerance is None else fmt(d.tolerance.atol), d.verdict])
     atomic_write_text(out / "compare.csv", buf.getvalue())
     return [out / "compare.md", out / "compare.csv", *(plot_overlays(runs, out) if plots else [])]

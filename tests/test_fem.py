@@ -224,7 +224,9 @@ def test_mesh_convergence_at_the_instantaneous_modulus():
 def test_resume_from_a_checkpoint_reproduces_the_run_exactly(case, k):
     """state() after step k, then run(start=…) on a new solver: the same profiles, bit for
     bit (the first factorisation is redone on the same matrix, so MUMPS's analysis and every
-    later factor are the same)."""
+    later factor are the same; the block-start GMRES is made reproducible across solver
+    instances by :func:`fem.compat.reproducible_krylov` — without it PETSc 3.22 differed by up
+    to 8e-11 relative in the slope)."""
     from fem.solver import create
 
     cfg = load_config(None, ['solver="fem"', f'case="{case}"', "time.t_end=0.01",

@@ -70,6 +70,6 @@ out.mkdir(parents=True, exist_ok=True)
                               f'graded {args.graded}"\ncase = "static"\n[material]\nG = {G}\nG1 = 100.0\n'
                               f"[load]\ngamma = {gamma}\nm = {m}\n[geometry]\nL = {L}\n")
 height = disp[np.argmin(np.abs(xs)), 1]
-(out / "history.csv").write_text(f"t,uy_max\ninf,{height!r}\n")
-(out / "profiles.csv").write_text("t,x,ux,uy\n" + "".join(f"inf,{a!r},{b!r},{c!r}\n" for a, (b, c) in zip(xs, disp)))
+(out / "history.csv").write_text(f"t,uy_max\ninf,{float(height)!r}\n")
+(out / "profiles.csv").write_text("t,x,ux,uy\n" + "".join(f"inf,{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, (b, c) in zip(xs, disp)))
 print(f"wrote {out}: ridge height {height:.6g}")

@@ -294,6 +294,10 @@ def test_fem_fields_after_resume_keep_the_snapshots_before_the_checkpoint(tmp_pa
     """Killed at step 130 (checkpoint 120): the snapshots at t = 0 and 0.001 stay as they were
     (same files, same numbers), the resumed run adds 0.01 and 0.1, and every field equals the
     uninterrupted run's byte for byte (serial FEM is deterministic: test_resume)."""
+    import fem.compat
+    # the merge is of VTK series (.pvd); with ADIOS2 (dolfinx >= 0.9) the default is VTX, whose
+    # resumed part stays a series of its own (README): test the VTK merge on every version
+    monkeypatch.setattr(fem.compat, "field_format", lambda: "vtk")
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", str(GROWTH), "--out", str(ref), *FEM]) == 0
     monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:170")  # after the snapshot at step 161

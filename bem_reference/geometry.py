@@ -41,7 +41,7 @@ from scipy.optimize import brentq
 
 from ridge.schema import ConfigError
 
-__all__ = ["Boundary", "graded_half", "build_boundary", "check_layout", "derived_layout",
+__all__ = ["Boundary", "graded_half", "build_boundary", "check_layout", "check_reach", "derived_layout",
            "rectangle"]
 
 SIDES = ("base", "right", "top", "left")
@@ -176,6 +176,22 @@ def derived_layout(options, m: float, L: float):
             if 2 * n > options.top:
                 changes["top"] = 2 * n
     return dataclasses.replace(options, **changes)
+
+
+#: softest long-term modulus for which the derived layout of a layer longer than the paper's is
+#: measured within the BEM's 1e-3 bound (tests/gate/bem.toml): static, L = 2000, against the
+#: exact solution, u_y,max / u_x,max: G = 1e-3 1.6e-3 / 1.9e-3 (over), 3e-3 9.5e-4 / 9.3e-4,
+#: 1e-2 6.4e-4 / 4.9e-4, 0.1 4.1e-4. The layout's "under the ridge" band is 3 H wide and does
+#: not follow the elastocapillary length 1/G of a very soft layer.
+SOFT_G_MIN = 3e-3
+
+
+def check_reach(options, G: float, L: float) -> None:
+    """Refuse, in one ConfigError line, a case the (derived) layout is not measured to resolve."""
+    if options.layout == "auto" and L > _reference_length() * (1 + 1e-12) and G < SOFT_G_MIN:
+        raise ConfigError(f"[material] G = {G:g}: the BEM's layout for L = {L:g} > "
+                          f"{_reference_length():g} is measured within 1e-3 only for G in "
+                          f"[{SOFT_G_MIN:g}, inf); use L <= {_reference_length():g} or the FEM")
 
 
 def base_spacing_under_ridge(options, L: float) -> float:

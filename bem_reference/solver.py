@@ -34,7 +34,7 @@ from scipy.interpolate import CubicSpline
 from ridge.observables import Profile
 from ridge.solvers import SolverError
 
-from .geometry import build_boundary, check_layout, derived_layout, top_nodes
+from .geometry import build_boundary, check_layout, check_reach, derived_layout, top_nodes
 from .marching import march
 from .system import LayerSystem
 
@@ -102,6 +102,7 @@ class BemSolver:
         p = config.params
         self.opts = opts = derived_layout(config.section("bem"), p.m, p.L)
         check_layout(opts, p.m, p.L)   # ConfigError: one line, exit 2
+        check_reach(opts, p.G, p.L)
         if opts.method != "recursion" and len(config.material.arms) != 1:
             from ridge.schema import ConfigError
             raise ConfigError(f"[bem] method = {opts.method!r}: marches a one-arm material; "

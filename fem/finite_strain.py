@@ -83,7 +83,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from pathlib import Path
 from typing import Iterator
 
@@ -148,7 +147,7 @@ class FiniteStrainSolver:
 
     def __init__(self, config: RunConfig, x: np.ndarray, grid=None,
                  fields_dir: Path | None = None, comm=None):
-        from meshes.options import check_against_load
+        from .solver import checked_mesh
 
         t_start = time.perf_counter()
         self.config = config
@@ -164,12 +163,7 @@ class FiniteStrainSolver:
             raise ConfigError(f"[load] m = {p.m:g}: the finite-strain tip measurement samples up "
                               f"to {TIP_K[-1]:g} m; must be in (0, L/{2 * TIP_K[-1]:g}) = "
                               f"(0, {0.5 * p.L / TIP_K[-1]:g})")
-        mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
-        from mpi4py import MPI
-        self.comm = comm if comm is not None else MPI.COMM_WORLD
-        if self.comm.rank == 0:
-            for msg in mesh_warnings:
-                warnings.warn(msg, stacklevel=2)
+        self.comm, mesh_warnings = checked_mesh(self.mesh_options, p, comm)
         self.x = np.asarray(x, dtype=float)
         self.fields_dir = Path(fields_dir) if fields_dir is not None else None
         o = self.options

@@ -117,6 +117,22 @@ def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
     return FemSolver(config, x, grid, fields_dir, comm)
 
 
+def checked_mesh(mesh_options, params, comm=None):
+    """``(comm, mesh warnings)`` for a solver's mesh: bad mesh input fails here, in one line,
+    before gmsh runs; the warnings are issued once, by rank 0 (shared by the linear and the
+    finite-strain FEM)."""
+    from mpi4py import MPI
+
+    from meshes.options import check_against_load
+
+    mesh_warnings = check_against_load(mesh_options, params.m, params.L)
+    comm = comm if comm is not None else MPI.COMM_WORLD
+    if comm.rank == 0:
+        for msg in mesh_warnings:
+            warnings.warn(msg, stacklevel=3)
+    return comm, mesh_warnings
+
+
 class FemSolver:
     """Builds the mesh, the spaces, the matrices and the sampler; :meth:`run` steps in time."""
 
@@ -125,8 +141,6 @@ class FemSolver:
 
     def __init__(self, config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
                  fields_dir: Path | None = None, comm=None):
-        from meshes.options import check_against_load
-
         t_start = time.perf_counter()
         self.config = config
         self.params = p = config.params
@@ -136,13 +150,7 @@ class FemSolver:
             raise ValueError(f"case {self.case}: a TimeGrid is required")
         self.mesh_options = config.section("mesh")
         self.options = config.section("fem")
-        # Bad mesh input fails here, in one line, before gmsh runs.
-        mesh_warnings = check_against_load(self.mesh_options, p.m, p.L)
-        from mpi4py import MPI
-        self.comm = comm if comm is not None else MPI.COMM_WORLD
-        if self.comm.rank == 0:
-            for msg in mesh_warnings:
-                warnings.warn(msg, stacklevel=2)
+        self.comm, mesh_warnings = checked_mesh(self.mesh_options, p, comm)
         self.x = np.asarray(x, dtype=float)
         self.fields_dir = Path(fields_dir) if fields_dir is not None else None
         self.info: dict = {"solver": "fem", "element": "Taylor-Hood P2-P1",

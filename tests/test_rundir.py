@@ -74,6 +74,8 @@ def test_two_processes_started_at_once_one_refuses(tmp_path):
         g_winner = (0.1, 0.2)[procs.index(winner)]
         while not (out / "run.json").exists() and winner.poll() is None and time.time() < deadline:
             time.sleep(0.05)
+        assert (out / "run.json").exists(), (  # say why, should the winner have stopped
+            f"winner rc {winner.poll()}: {winner.stderr.read() if winner.poll() is not None else ''}")
         started = json.loads((out / "run.json").read_text())
         assert started["config"]["material"]["G"] == g_winner  # the loser wrote no run.json
     finally:

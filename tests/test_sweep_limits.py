@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from ridge.cli import main
+from test_rundir import one_error_line  # the one-line error check, shared
 
 ROOT = Path(__file__).resolve().parent.parent
 RIDGE = str(Path(sys.executable).parent / "ridge")
@@ -19,14 +20,6 @@ RIDGE = str(Path(sys.executable).parent / "ridge")
 def read_csv(path):
     with open(path) as fh:
         return list(csv.DictReader(fh))
-
-
-def one_error_line(err: str, *words) -> str:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("ridge: error: "), err
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
 
 
 def sweep(tmp_path, body: str, *extra):

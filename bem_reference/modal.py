@@ -34,22 +34,31 @@ from ridge.solvers import SolverError
 
 from .solver import BemSolver
 
-__all__ = ["create", "BemModal"]
+__all__ = ["create", "refusal", "BemModal"]
+
+
+def refusal(config) -> str | None:
+    """Why this module cannot carry ``config`` (one line), or ``None``: the marching variants
+    of ``[bem] method`` other than the recursion are stepping schemes
+    (``ridge.solvers.time_method`` asks before ``"auto"`` picks modal)."""
+    method = config.section("bem").method
+    if method != "recursion":
+        return (f"[bem] method = {method!r}: a time-stepping variant; with [time] method = "
+                "\"modal\" there are no steps (leave it at \"recursion\")")
+    return None
 
 
 class BemModal:
     """The BEM solver's set-up, its history from the modes of ``(B, C)``."""
 
     def __init__(self, config, x, grid, fields_dir: Path | None = None):
-        opts = config.section("bem")
-        if opts.method != "recursion":
-            raise ConfigError(f"[bem] method = {opts.method!r}: a time-stepping variant; with "
-                              "[time] method = \"modal\" there are no steps (leave it at "
-                              "\"recursion\")")
+        reason = refusal(config)
+        if reason:
+            raise ConfigError(reason)
         self.base = BemSolver(config, x, grid, fields_dir)
         self.config, self.grid = config, grid
         self.info = self.base.info
-        self.info["time_method"] = {"method": "modal", "requested": "modal"}
+        self.info["time_method"] = {"method": "modal", "requested": config.time.method}
         self.history = None
         if Case(config.case) is Case.STATIC:
             self.info["time_method"]["note"] = ("static: the modal solution is the direct solve "

@@ -154,7 +154,7 @@ class TravellingBemSolver(BemSolver):
         if opts.method != "recursion":
             raise ConfigError(f"[bem] method = {opts.method!r}: a moving line in the line frame "
                               "marches the recursion only (method = \"recursion\")")
-        if config.time.method != "step":
+        if config.time.method == "modal":
             raise ConfigError(f"[time] method = {config.time.method!r}: a moving line steps "
                               "(method = \"step\"): its load is not fixed in space")
         self.load = config.load

@@ -20,10 +20,11 @@ small space:
    Gram–Schmidt applied twice (CGS2, "twice is enough": Giraud, Langou, Rozložník, *Comput.
    Math. Appl.* 50, 1069 (2005), DOI 10.1016/j.camwa.2005.08.009), every pole's solution
    first, then its moments; a vector whose part new to the basis is below ``DROP`` of its
-   norm is dropped (rank-revealing). Each kept vector is then made divergence free to one
-   solve's round-off by a projection (one back-substitution, :meth:`ReducedBasis._add`):
-   without it the normalised difference of two nearly equal solves carried their round-off
-   divergence and pressure amplified, and the reduced problem went indefinite.
+   norm is dropped (rank-revealing). A kept vector that orthogonalisation shrank below
+   :data:`PROJECT_BELOW` of its norm is then made divergence free to one solve's round-off by
+   a projection (one back-substitution, :meth:`ReducedBasis._add`): without it the normalised
+   difference of two nearly equal solves carried their round-off divergence and pressure
+   amplified, and the reduced problem went indefinite.
 3. **Galerkin projection** ``K_r = QᵀKQ`` (≈ I), ``S_r = QᵀS_tQ``, ``f_r = QᵀF₁`` on the
    divergence-free displacements: symmetric, ``K_r`` positive definite, ``S_r`` semi-definite,
    so every mode relaxes; :func:`ridge.modal.decompose` (``eigh``), then the closed-form step
@@ -64,10 +65,19 @@ from . import compat
 from .compat import petsc_vec
 from .solver import FemSolver, _FieldWriter
 
-__all__ = ["create", "FemModal", "ReducedBasis", "Factorisation"]
+__all__ = ["create", "refusal", "FemModal", "ReducedBasis", "Factorisation"]
 
 #: a vector whose component new to the basis is below this fraction of its K-norm is dropped
 DROP = 1e-12
+#: a vector is projected onto the divergence-free space (one back-substitution,
+#: :meth:`ReducedBasis._add`) only when orthogonalisation — against the pole's own earlier
+#: moments and then against the basis — left less than this fraction of its K-norm: the
+#: round-off divergence of the solves it combines is amplified by at most the inverse of that
+#: fraction, 10x here. Measured on the paper's growth case (P3 default and frontier meshes):
+#: the 24 vectors of the poles G0 and G∞ keep 0.49-1.0 of their norm, those of the third pole
+#: 1.1e-4-1.6e-4 (nearly in the span: projected, as before); skipping the 24 projections
+#: changed the history by < 1e-10 (tests/test_modal.py)
+PROJECT_BELOW = 0.1
 
 
 class Factorisation:
@@ -167,6 +177,7 @@ class ReducedBasis:
         self.cpu: dict[str, float] = {}          # CPU seconds: factorise, back_substitute, ...
         self.back_substitutions = 0
         self.dropped = 0
+        self.projected = 0                       # vectors projected (PROJECT_BELOW)
         self._tmp = fem.F1.duplicate()
         self.first = {}                          # μ -> the direct solve there (a Function)
         self._pending: dict[int, list] = {}
@@ -201,11 +212,12 @@ class ReducedBasis:
         self.fem.K.mult(v, self._tmp)
         return math.sqrt(max(v.dot(self._tmp), 0.0))
 
-    def _add(self, x, factor: Factorisation) -> bool:
+    def _add(self, x, factor: Factorisation, kept: float = 1.0) -> bool:
         """Add the state ``x`` (displacement and pressure) to the basis unless it is dependent.
 
-        The basis holds displacements only, each made exactly (to one solve's round-off)
-        discretely divergence free: orthogonalised (CGS2), then projected onto the
+        The basis holds displacements only, each discretely divergence free to ~10 solves'
+        round-off: orthogonalised (CGS2); when that (with the pole's own orthogonalisation,
+        ``kept``) left less than :data:`PROJECT_BELOW` of its norm, projected onto the
         divergence-free space by one back-substitution with the pole's factorisation,
         ``A(μ) w = [(μK + S_t) v_u; 0]`` (``w_u`` is the ``A(μ)``-orthogonal projection of
         ``v_u``), and orthonormalised again. Without the projection the normalised difference
@@ -218,22 +230,25 @@ class ReducedBasis:
         v.pointwiseMult(x, self._umask)
         fem.K.mult(v, self._tmp)
         norm0 = math.sqrt(max(v.dot(self._tmp), 0.0))
-        if norm0 == 0.0 or not self._orthogonalise(v, full) > DROP * norm0:
+        norm = self._orthogonalise(v, full) if norm0 > 0.0 else 0.0
+        if not norm > DROP * norm0:
             self.dropped += 1
             return False
-        rhs = self._tmp.copy()                    # K v, from the norm just taken
-        rhs.scale(factor.mu)
-        fem.A_base.multAdd(v, rhs, rhs)
-        rhs.pointwiseMult(rhs, self._umask)       # [(μK + S_t) v_u; 0]
-        w = self._new()
-        factor.solve(rhs, w)
-        self.back_substitutions += 1
-        v = petsc_vec(w).copy()
-        v.pointwiseMult(v, self._umask)
-        norm = self._orthogonalise(v, full)
-        if not norm > 0.0:
-            self.dropped += 1
-            return False
+        if kept * norm < PROJECT_BELOW * norm0:   # cancellation: project (docstring)
+            rhs = self._tmp.copy()                # K v, from the norm just taken
+            rhs.scale(factor.mu)
+            fem.A_base.multAdd(v, rhs, rhs)
+            rhs.pointwiseMult(rhs, self._umask)   # [(μK + S_t) v_u; 0]
+            w = self._new()
+            factor.solve(rhs, w)
+            self.back_substitutions += 1
+            self.projected += 1
+            v = petsc_vec(w).copy()
+            v.pointwiseMult(v, self._umask)
+            norm = self._orthogonalise(v, full)
+            if not norm > 0.0:
+                self.dropped += 1
+                return False
         v.scale(1.0 / norm)
         full.scale(1.0 / norm)
         kq = self._tmp.copy()                     # K v from the norm, scaled with v
@@ -283,7 +298,7 @@ class ReducedBasis:
             own.append(v)
             k_own.append(self._tmp.copy())
             k_own[-1].scale(1.0 / norm)
-            self._pending.setdefault(k, []).append((v, factor))
+            self._pending.setdefault(k, []).append((v, factor, norm / norm0))
             if k == depth - 1:
                 break
             k_own[-1].copy(rhs)           # next moment: A_f⁻¹ K x̂_k
@@ -296,8 +311,8 @@ class ReducedBasis:
         """Add the queued vectors to the basis: every pole's ``x₀`` first, then every first
         moment, and so on — the solutions themselves are never the ones dropped as dependent."""
         for k in sorted(self._pending):
-            for v, factor in self._pending[k]:
-                self._add(v, factor)
+            for v, factor, kept in self._pending[k]:
+                self._add(v, factor, kept)
             self.marks.append(len(self.Q))
         self._pending = {}
 
@@ -424,15 +439,14 @@ class FemModal:
     PER_DECADE = 3
 
     def __init__(self, config, x, grid, fields_dir: Path | None = None, comm=None):
-        opts = config.section("fem")
-        if opts.kinematics != "linear":
-            raise ConfigError(f"[fem] kinematics = {opts.kinematics!r}: [time] method = "
-                              "\"modal\" needs a linear problem (kinematics = \"linear\")")
+        reason = refusal(config)
+        if reason:
+            raise ConfigError(reason)
         self.base = FemSolver(config, x, grid, fields_dir, comm)
         self.config, self.grid = config, grid
         self.case = Case(config.case)
         self.info = self.base.info
-        self.info["time_method"] = {"method": "modal", "requested": "modal"}
+        self.info["time_method"] = {"method": "modal", "requested": config.time.method}
         self.basis = None
         if self.case is Case.STATIC:
             self.info["time_method"]["note"] = ("static: the modal solution is the direct solve "
@@ -509,6 +523,7 @@ class FemModal:
                   cpu_s={k: float(v) for k, v in cpu.items()},
                   moduli=sorted(basis.poles), depth=self.DEPTH,
                   back_substitutions=basis.back_substitutions, dropped_vectors=basis.dropped,
+                  projected_vectors=basis.projected,
                   basis_size=len(basis.Q), history_change=last["history_change"],
                   error_estimate=last["max_rel_energy_error_bound"],
                   max_rel_energy_error_bound=last["max_rel_energy_error_bound"],
@@ -611,6 +626,16 @@ class FemModal:
         writer.write(state, ws, t)
         T = self.info["timings"]
         T["fields_output"] = T.get("fields_output", 0.0) + time.perf_counter() - t0
+
+
+def refusal(config) -> str | None:
+    """Why this module cannot carry ``config`` (one line), or ``None``: the modal pencil is the
+    linear problem's (``ridge.solvers.time_method`` asks before ``"auto"`` picks it)."""
+    kin = config.section("fem").kinematics
+    if kin != "linear":
+        return (f"[fem] kinematics = {kin!r}: [time] method = \"modal\" needs a linear problem "
+                "(kinematics = \"linear\")")
+    return None
 
 
 def create(config, x, grid, fields_dir: Path | None = None, comm=None) -> FemModal:

@@ -130,6 +130,25 @@ def _check_out(out: Path, name: str, force: bool) -> None:
                           "not one; move it away or choose another folder")
 
 
+#: the [time] keys that only the time-stepping method reads
+STEP_KEYS = ("time.dt_first", "time.steps_per_block", "time.block_growth", "time.dt_max",
+             "time.order")
+
+
+def _stepping_for_a_time_study(raw: dict, keys: list[str]) -> dict:
+    """A study that refines the time step studies the stepping method: under ``[time] method =
+    "auto"`` (which runs a fixed load modal, with no time error and nothing to refine) its
+    levels step; an explicit ``"modal"`` is refused in one line."""
+    stepped = [k for k in keys if k in STEP_KEYS]
+    if not stepped:
+        return raw
+    method = raw.get("time", {}).get("method", "auto")
+    if method == "modal":
+        raise ConfigError(f"[study] vary = {stepped[0]!r}: refines the time step, and [time] "
+                          "method = \"modal\" has none (use method = \"step\" or \"auto\")")
+    return apply_overrides(raw, ['time.method="step"'])
+
+
 def run_study(path: str | Path, out: Path | None = None, quiet: bool = False,
               force: bool = False) -> dict:
     path = Path(path)
@@ -145,6 +164,7 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False,
     base_raw = apply_overrides(base_raw, list(study.get("set", [])))
     names = list(study.get("observables", ["uy_max", "slope_at_0.01", "slope_at_1"]))
     keys = study["vary"] if isinstance(study["vary"], list) else [study["vary"]]
+    base_raw = _stepping_for_a_time_study(base_raw, keys)
     levels = []
     for v in study["values"]:  # validate every level before running any
         vs = v if isinstance(v, list) else [v]

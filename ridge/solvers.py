@@ -36,7 +36,7 @@ from .config import SOLVERS, RunConfig
 from .observables import Profile
 from .timegrid import TimeGrid
 
-__all__ = ["Solver", "SolverError", "create_solver"]
+__all__ = ["Solver", "SolverError", "create_solver", "time_method"]
 
 
 class SolverError(RuntimeError):
@@ -61,10 +61,35 @@ class Solver(Protocol):
 MODAL_SOLVERS = {"fem": "fem.modal", "bem": "bem_reference.modal"}
 
 
+def time_method(config: RunConfig) -> tuple[str, str | None]:
+    """The time method the run uses, ``"step"`` or ``"modal"``, and for ``[time] method =
+    "auto"`` why it is not modal (``None`` when it is): ``"auto"`` is modal wherever the modal
+    method applies — a growth or decay history (a static run has no time to remove) of a load
+    fixed in space (:func:`ridge.modal.load_fixed_in_space`), by a solver with a modal form
+    (:data:`MODAL_SOLVERS`) whose own settings allow it (that module's ``refusal``) — and
+    stepping everywhere else (moving lines, finite strain, the exact solver's own modes)."""
+    from .modal import load_fixed_in_space
+    from .parameters import Case
+
+    method = config.time.method
+    if method != "auto":
+        return method, None
+    if config.solver not in MODAL_SOLVERS:
+        return "step", f"solver = {config.solver!r} has no modal form"
+    if Case(config.case) is Case.STATIC:
+        return "step", "static: no history"
+    if not load_fixed_in_space(config):
+        return "step", "the load moves"
+    reason = importlib.import_module(MODAL_SOLVERS[config.solver]).refusal(config)
+    return ("step", reason) if reason else ("modal", None)
+
+
 def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
                   fields_dir: Path | None = None) -> Solver:
-    """The solver of ``config``, with its time method (``[time] method``) chosen here, once."""
-    if config.time.method == "modal":
+    """The solver of ``config``, with its time method (``[time] method``, :func:`time_method`)
+    chosen here, once."""
+    method, why_not = time_method(config)
+    if method == "modal":
         from .modal import check_applicable
         from .schema import ConfigError
 
@@ -73,7 +98,16 @@ def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
                               f"{' or '.join(MODAL_SOLVERS)}; solver = {config.solver!r} has no "
                               "time steps to remove (its modes are in closed form already)")
         check_applicable(config)
+        reason = importlib.import_module(MODAL_SOLVERS[config.solver]).refusal(config)
+        if reason:
+            raise ConfigError(reason)
         module = importlib.import_module(MODAL_SOLVERS[config.solver])
     else:
         module = importlib.import_module(SOLVERS[config.solver])
-    return module.create(config, x, grid, fields_dir)
+    solver = module.create(config, x, grid, fields_dir)
+    tm = solver.info.setdefault("time_method", {"method": method})
+    if isinstance(tm, dict):
+        tm["requested"] = config.time.method
+        if why_not:
+            tm["auto"] = f"stepping: {why_not}"
+    return solver

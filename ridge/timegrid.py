@@ -41,9 +41,14 @@ class TimeSettings:
     order: int = setting(2, "Zener recursion: 1 = linear strain per step (FORMULATION §3), "
                          "2 = quadratic (second order for any Δt/τ; see ridge.zener)",
                          range=Range(1, 2))
-    method: str = setting("step", "time method: 'step' (the recursion on this grid) or 'modal' "
-                          "(closed-form modal history, no time error, for a load fixed in space; "
-                          "ridge.modal)", choices=("step", "modal"))
+    #: "auto" (issue 17): the modal history wherever it applies (ridge.solvers.time_method) —
+    #: no time error, and on the paper's growth case the cheaper of the two (FEM 0.8 s against
+    #: 3.4 s stepping, BEM 1.6 s against 2.2 s, measured: results/modal/bench.csv)
+    method: str = setting("auto", "time method: 'auto' (modal where the load is fixed in space "
+                          "and the solver has a modal form, else step), 'step' (the recursion "
+                          "on this grid) or 'modal' (closed-form modal history, no time error, "
+                          "for a load fixed in space; ridge.modal)",
+                          choices=("auto", "step", "modal"))
     #: 1e−9: measured on the paper's case at the default P3 mesh (fem/modal.py, FemModal): the
     #: FEM bound's round-off floor is ~1.1e−11 and the ends' 1.8e−10; a basis that met 6.8e−9
     #: had its slope history at x = 1e−3 6.8e−7 off (the energy norm is the tip's), the default's

@@ -61,5 +61,7 @@ def test_notebook_growth_history(tmp_path):
     assert any("image/png" in o.get("data", {}) for o in outputs)   # the figure
     text = "".join(o.get("text", "") for o in outputs)
     err = float(re.search(r"max relative error of uy_max over \d+ times: ([\d.e-]+)", text).group(1))
-    assert 1e-5 < err < 1e-3   # BEM's bound (tests/gate/bem.toml), and really compared
+    # the default BEM (quadratic elements, modal: no time error) against exact: 4.3e-7 measured;
+    # below issue 17's BEM target of 1e-5, and above 1e-8 so it was really compared (0 if not)
+    assert 1e-8 < err < 1e-5
     assert "PASS" in text

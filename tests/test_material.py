@@ -234,7 +234,7 @@ def test_checkpoint_keeps_every_arm(tmp_path, monkeypatch, solver):
     cfg = str(ROOT / "configs" / "prony_growth.toml")
     args = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
             "--set", "time.steps_per_block=8", "--set", "output.checkpoint_every=20",
-            "--quiet", *solver]
+            "--set", 'time.method="step"', "--quiet", *solver]   # checkpoints: stepping's
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", cfg, "--out", str(ref), *args]) == 0
     monkeypatch.setenv("RIDGE_INJECT_FAULT", "0:70")

@@ -199,7 +199,7 @@ def test_bem_modal_against_the_exact_solution():
                        "output": {"snapshots": [0.0, 1.0]}})
     modal = ridge.run({"solver": "bem", "time": {"t_end": 1.0, "method": "modal"},
                        "output": {"snapshots": [0.0, 1.0]}})
-    step = ridge.run({"solver": "bem", "time": {"t_end": 1.0},
+    step = ridge.run({"solver": "bem", "time": {"t_end": 1.0, "method": "step"},
                       "output": {"snapshots": [0.0, 1.0]}})
     e_modal = np.max(np.abs(modal.history["uy_max"] / exact.history["uy_max"] - 1))
     e_step = np.max(np.abs(step.history["uy_max"] / exact.history["uy_max"] - 1))
@@ -340,7 +340,7 @@ def test_fem_falls_back_to_stepping_and_says_so(tmp_path):
     the history is the stepped one exactly."""
     import ridge
 
-    raw = {**json.loads(json.dumps(FEM_SMALL)), "time": {"t_end": 0.05}}
+    raw = {**json.loads(json.dumps(FEM_SMALL)), "time": {"t_end": 0.05, "method": "step"}}
     raw["output"]["snapshots"] = [0.0, 0.05]
     step = ridge.run(raw)
     raw["time"].update(method="modal", modal_max_basis=8)
@@ -547,8 +547,64 @@ def test_modal_needs_a_load_fixed_in_space():
     assert not load_fixed_in_space(other)
 
 
+@pytest.mark.parametrize("raw, method, why", [
+    ({"solver": "fem"}, "modal", None),
+    ({"solver": "bem"}, "modal", None),
+    ({"solver": "fem", "case": "decay"}, "modal", None),
+    ({"solver": "fem", "case": "static"}, "step", "static"),
+    ({"solver": "fourier"}, "step", "no modal form"),
+    ({"solver": "fem", "fem": {"kinematics": "finite"}}, "step", "kinematics"),
+    ({"solver": "bem", "bem": {"method": "history"}}, "step", "[bem] method"),
+    ({"solver": "fem", "time": {"method": "step"}}, "step", None),
+], ids=["fem", "bem", "decay", "static", "fourier", "finite", "bem-history", "asked-step"])
+def test_auto_is_modal_exactly_where_modal_applies(raw, method, why):
+    """``[time] method = "auto"`` (the default) resolves once, in ``ridge.solvers.time_method``:
+    modal for a growth or decay history of a fixed load by a solver with a modal form that its
+    settings allow, stepping (with the reason) everywhere else — where an explicit ``"modal"``
+    is refused in one line (test above). A wrong answer here either loses the modal method's
+    zero time error or sends a run the modal method cannot carry into it."""
+    from ridge.solvers import time_method
+
+    cfg = parse_config({"case": "growth", **raw})
+    got, reason = time_method(cfg)
+    assert got == method
+    assert (reason is None) == (why is None) and (why is None or why in reason), reason
+
+
+def test_auto_steps_a_moving_line():
+    from ridge.loads import LoadSettings
+    from ridge.solvers import time_method
+
+    cfg = parse_config({"solver": "fem"})
+    got, reason = time_method(cfg.replace(loading=LoadSettings(velocity=0.1)))
+    assert got == "step" and "moves" in reason
+
+
+@pytest.mark.fem
+def test_fem_projection_only_where_orthogonalisation_cancelled(monkeypatch):
+    """:data:`fem.modal.PROJECT_BELOW`: a basis vector is projected onto the divergence-free
+    space only when orthogonalisation left less than a tenth of it. Against projecting every
+    vector (the threshold at infinity) the history is the same to 1e−10 of each column's scale
+    (round-off of a few solves: measured 6e−12 on the paper's default P3 mesh) while fewer
+    back-substitutions are made — one per vector left unprojected."""
+    import fem.modal as fm
+
+    cfg = _cfg(FEM_SMALL, method="modal")
+    hist, info = _fem_history(cfg)
+    monkeypatch.setattr(fm, "PROJECT_BELOW", math.inf)
+    every, info_all = _fem_history(cfg)
+    tm, tm_all = info["time_method"], info_all["time_method"]
+    assert tm["method"] == tm_all["method"] == "modal"
+    assert tm_all["projected_vectors"] == tm_all["basis_size"]
+    assert tm["projected_vectors"] < tm["basis_size"]
+    assert (tm_all["back_substitutions"] - tm["back_substitutions"]
+            == tm_all["projected_vectors"] - tm["projected_vectors"])
+    scale = np.abs(every[:, 1:]).max(axis=0)
+    assert np.max(np.abs(hist[:, 1:] - every[:, 1:]) / scale) < 1e-10
+
+
 def test_bad_method_is_one_line():
-    with pytest.raises(ConfigError, match=r"\[time\] method = 'implicit': must be one of step, modal"):
+    with pytest.raises(ConfigError, match=r"\[time\] method = 'implicit': must be one of auto, step, modal"):
         parse_config({"time": {"method": "implicit"}})
 
 

@@ -62,7 +62,7 @@ def test_a_crashed_parallel_run_resumes_on_any_number_of_ranks(tmp_path):
     resumes on two (another partition: the partitioner is not deterministic) or on one, and
     ends with the uninterrupted numbers to solver round-off (measured 1e-12 absolute)."""
     args = ARGS + ["--set", "time.t_end=0.05", "--set", "output.snapshots=[0.0]",
-                   "--set", "output.checkpoint_every=40"]
+                   "--set", "output.checkpoint_every=40", "--set", 'time.method="step"']
     ref = tmp_path / "ref"
     assert mpirun(2, args + ["--out", str(ref)]).returncode == 0
     _, b = table(ref / "history.csv")

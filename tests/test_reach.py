@@ -107,6 +107,7 @@ def test_sigterm_stops_the_fem_cleanly_and_it_resumes(tmp_path):
             "--set", "time.t_end=0.6", "--set", "time.dt_first=1e-3", "--set", "time.dt_max=1e-3",
             "--set", "time.block_growth=1", "--set", "time.steps_per_block=600",
             "--set", "output.snapshots=[0.0, 0.6]", "--set", "output.checkpoint_every=5",
+            "--set", 'time.method="step"',
             "--quiet"]
     proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
@@ -143,18 +144,22 @@ def _history(path):
 @pytest.mark.parametrize("G", [1e-3, 1e4])
 def test_fem_runs_both_ends_of_the_modulus_range_with_defaults(tmp_path, G):
     """``G = 1e−3`` failed (GMRES reason −9 on a failed MUMPS factor; ``block_start =
-    "factorise"``: MUMPS work space). Now both ends run with the default discretisation and
-    match the exact solution under the same time recursion (``[fourier] time = "recursion"``,
-    isolating the space error; ``L = 200`` so the clamped ends, felt at ``L = 50`` when
-    ``1/G = 1000``, are not). Measured: ``u_y,max`` 9e−6 (G = 1e−3) and 3.0e−4 (G = 1e4),
-    slope(0.01) 9e−6 and 2.0e−4, relative to the largest value of the history. Tolerance
-    5e−4: 1.7x the worst; at G = 1e4 this is 3x the FEM's 1e−4 target at G = 0.1 (the tip
-    region x_γ shrinks like 1/G on a fixed mesh)."""
+    "factorise"``: MUMPS work space). Now both ends run with the default discretisation — the
+    modal time method, which ``[time] method = "auto"`` picks here — and match the exact
+    solution's closed form (no time error on either side; ``L = 200`` so the clamped ends, felt
+    at ``L = 50`` when ``1/G = 1000``, are not). Measured on the paper's whole grid: ``u_y,max``
+    1.4e−6 (G = 1e−3) and 1.8e−5 (G = 1e4), slope(0.01) 3.7e−6 and 1.4e−4, relative to the
+    largest value of the history (stepping, against the same recursion: 9e−6 / 3.0e−4 and
+    9e−6 / 2.0e−4). Tolerance 5e−4: 3.6x the worst; at G = 1e4 this is 5x the FEM's 1e−4 target
+    at G = 0.1 (the tip region x_γ shrinks like 1/G on a fixed mesh). The stepped run on this
+    test's coarse grid (two steps per block) is 5 % off the closed form in time alone, so a
+    run that silently stepped here fails."""
     fem, ref = tmp_path / "fem", tmp_path / "ref"
     assert main(["run", str(GROWTH), "--out", str(fem), "--set", "solver=fem",
                  "--set", f"G={G}", *REDUCED]) == 0
-    assert main(["run", str(GROWTH), "--out", str(ref), "--set", "fourier.time=recursion",
-                 "--set", f"G={G}", *REDUCED]) == 0
+    assert main(["run", str(GROWTH), "--out", str(ref), "--set", f"G={G}", *REDUCED]) == 0
+    assert json.loads((fem / "summary.json").read_text())["solver_info"]["time_method"][
+        "method"] == "modal"
     a, b = _history(fem), _history(ref)
     assert np.array_equal(a["t"], b["t"])
     for key in ("uy_max", "slope_at_0.01"):
@@ -300,7 +305,7 @@ def test_fem_checkpoint_keys_match_within_a_tolerance_and_refuse_otherwise():
     from ridge.solvers import create_solver
 
     cfg = load_config(None, ['solver="fem"', "time.t_end=0.01", "output.snapshots=[0.0]",
-                             "output.fields=false"])
+                             "output.fields=false", 'time.method="step"'])
     x, grid = sample_points(cfg), time_grid(cfg)
     ref = create_solver(cfg, x, grid)
     gen = ref.run()
@@ -334,7 +339,7 @@ def test_resume_after_a_work_space_reanalysis_is_byte_identical(tmp_path, monkey
     (``mumps_workspace_percent`` 200 → 400). The checkpoint carries that analysis, so a resumed
     run analyses the same matrix with the same work space and ends byte-identical."""
     args = ["--set", "solver=fem", "--set", "G=1e-3", "--set", "output.checkpoint_every=4",
-            *REDUCED]
+            "--set", 'time.method="step"', *REDUCED]
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     assert main(["run", str(GROWTH), "--out", str(ref), *args]) == 0
     s = json.loads((ref / "summary.json").read_text())

@@ -10,8 +10,10 @@ from ridge.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 GROWTH = ROOT / "configs" / "growth.toml"
+# time.method = "step": checkpoints are the stepping method's (a modal run, the default
+# "auto" picks for a fixed load, has no marching state to keep)
 ARGS = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
-        "--set", "output.checkpoint_every=40", "--quiet"]
+        "--set", "output.checkpoint_every=40", "--set", 'time.method="step"', "--quiet"]
 
 
 @pytest.mark.parametrize("solver", [
@@ -55,7 +57,8 @@ def test_resume_refuses_a_finished_or_foreign_run(tmp_path, capsys):
 
 
 RIDGE = str(Path(__import__("sys").executable).parent / "ridge")
-LONG = ["--set", "solver=bem", "--set", "time.t_end=2.0", "--set", "time.dt_first=1e-3",
+LONG = ["--set", "solver=bem", "--set", 'time.method="step"', "--set", "time.t_end=2.0",
+        "--set", "time.dt_first=1e-3",
         "--set", "time.dt_max=1e-3", "--set", "time.steps_per_block=2000",
         "--set", "time.block_growth=1", "--set", "output.snapshots=[0.0, 1.0, 2.0]",
         "--set", "output.checkpoint_every=100", "--quiet"]

@@ -21,10 +21,12 @@ ROOT = Path(__file__).resolve().parent.parent
 GROWTH = ROOT / "configs" / "growth.toml"
 RIDGE = str(Path(sys.executable).parent / "ridge")
 # 0.2 s of exact solution, 187 steps, checkpoints every 40 (the last at step 160)
+# time.method = "step": checkpoints are the stepping method's (a modal run, the default
+# "auto" picks for a fixed load, has no marching state to keep)
 ARGS = ["--set", "time.t_end=1.0", "--set", "output.snapshots=[0.0, 0.1, 1.0]",
-        "--set", "output.checkpoint_every=40", "--quiet"]
+        "--set", "output.checkpoint_every=40", "--set", 'time.method="step"', "--quiet"]
 # 2000 BEM steps: long enough (> 5 s) for a second process to meet the first one running
-LONG = ["--set", "solver=bem", "--set", "time.t_end=2.0", "--set", "time.dt_first=1e-3",
+LONG = ["--set", "solver=bem", "--set", 'time.method="step"', "--set", "time.t_end=2.0", "--set", "time.dt_first=1e-3",
         "--set", "time.dt_max=1e-3", "--set", "time.steps_per_block=2000",
         "--set", "time.block_growth=1", "--set", "output.snapshots=[0.0, 1.0, 2.0]",
         "--set", "output.checkpoint_every=100", "--quiet"]

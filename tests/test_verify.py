@@ -282,7 +282,8 @@ def test_with_our_bem_as_a_further_reference(runs, tmp_path):
     assert {r["reference"] for r in rows} == {"exact (Fourier, L = ∞)", "ridge BEM"}
     bem = {r["observable"]: r for r in rows if r["reference"] == "ridge BEM"}
     assert float(bem["uy_max"]["rtol"]) == pytest.approx(2e-3)   # 1e-3 default + 1e-3 bound
-    # the default (quadratic) BEM is 2.4e-5 off, mostly the time grid's 3e-5: ratio 0.012 of the
-    # 2e-3; above 1e-3 it is really compared (an unread reference gives 0)
-    assert 1e-3 < float(bem["uy_max"]["max_ratio"]) < 1
+    # the default BEM (quadratic elements, modal under [time] method = "auto": no time error) is
+    # 4.3e-7 off: ratio 2.1e-4 of the 2e-3 (measured); below 5e-3 = issue 17's 1e-5 BEM target,
+    # above 1e-5 it is really compared (an unread reference gives 0)
+    assert 1e-5 < float(bem["uy_max"]["max_ratio"]) < 5e-3
     assert main(["verify", str(runs["fourier", "growth"]), "--with", "comsol", "--quiet"]) == 2

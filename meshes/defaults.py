@@ -14,7 +14,8 @@ The solution has three length scales (FORMULATION §1, §5; lengths in units of 
 The size law of :class:`meshes.options.MeshOptions`: uniform ``h_min = h_load = m/a_k`` for
 ``d ≤ load_radius = c_l m``; grading at ``tip_rate`` up to ``tip_radius = ℓ/c_t`` (inside the
 Neumann cone, where ``u_y`` is linear in ``|x|`` plus the smoothed load and any degree-``k``
-element is near exact); then the relative grading ``h ≈ rate · d`` (the field varies on the
+element is near exact); for P3 a finer grading ``ec_rate`` across the elastocapillary
+transition up to ``ec_radius = c_e ℓ``; then the relative grading ``h ≈ rate · d`` (the field varies on the
 scale of ``d`` itself between ``m`` and ``H``: its error is then uniform per decade, the same
 at ``G = 1e−3`` and ``1e4``); capped at ``h_max``.
 
@@ -37,15 +38,29 @@ import math
 __all__ = ["SIZES", "LEGACY", "physics_sizes", "for_config", "legacy_resolved",
            "stiffest_modulus", "sizes_used"]
 
-#: per degree: h_min = m/a, load_radius = c_l m, tip_radius = ℓ/c_t, tip_rate, rate, h_max.
+#: per degree: h_min = m/a, load_radius = c_l m, tip_radius = ℓ/c_t, tip_rate, the
+#: elastocapillary zone's ec_radius = c_e ℓ and ec_rate (absent: no such zone, ec_rate = rate),
+#: rate, h_max.
 #: P3's load zone, m/3 over 2m (was m/2 over 3m): inside a wide load the slope is a small
 #: fraction of its scale (x = 1e−3 = m/10 at m = 1e−2) and m/2 left 1.8e−4 there (1.7e−4 at
 #: G = 1e−3); m/3 gives 4.6e−5 (2.2e−5) with fewer cells (442 vs 460), and the paper's
 #: 0⁺ mesh keeps its cost (834 vs 826 cells); 3m → 2m: the slope's rise is resolved by the
 #: finer zone plus the tip grading (no overshoot of Neumann: tests/test_fem_degree.py)
+#: P3's elastocapillary zone (issue 17's FEM–BEM agreement at the defaults, ≤ 1e−5): the
+#: slope at x = 2ℓ (the paper's probe 1e−2 at 0⁺) needs h ≲ 0.16 d across the transition
+#: ℓ/20 … 3ℓ, u_y,max a far grading of ~0.27 (it accumulates over every decade out to d ~ H);
+#: inside ℓ/20 the Neumann cone keeps 0.8. On the paper's growth mesh (G_max = 100.1, 22.7k
+#: DOFs, was 9.9k) the 0⁺ errors fell from −2.2e−5 / −3.8e−5 (u_y,max / slope(1e−2)) to
+#: −2.3e−6 / −1.2e−6, the relaxed state's to ≤ 9.6e−7; neighbours (rate 0.26, 0.28, c_e 2.5,
+#: ec_rate 0.155, 0.17) stay ≤ 2.3e−6; every range end and corner of G ∈ [1e−3, 1e4],
+#: m ∈ [1e−7, 1e−2] stays ≤ 7.1e−5 (G = 1e4, m = 1e−2). Measured with static solves against
+#: exact (scripts/bench_fem.py --defaults; the search, by mesh scans, found m/2 over 1.5m in
+#: the load zone 20 % cheaper but 2e−3 off at that corner, the tip grading at 0.16 from the
+#: load zone outwards 22k DOFs here and 3.5x more for soft layers, where ℓ ≳ H)
 SIZES = {
     2: {"a": 5.0, "c_l": 3.0, "c_t": 5.0, "tip_rate": 0.4, "rate": 0.12, "h_max": 0.5},
-    3: {"a": 3.0, "c_l": 2.0, "c_t": 5.0, "tip_rate": 0.8, "rate": 0.4, "h_max": 1.0},
+    3: {"a": 3.0, "c_l": 2.0, "c_t": 20.0, "tip_rate": 0.8, "c_e": 3.0, "ec_rate": 0.16,
+        "rate": 0.27, "h_max": 1.0},
 }
 
 
@@ -54,7 +69,7 @@ SIZES = {
 #: the physics-based P2 law its one-step Newton at γ = 0.05 (G = 1, m = 1e−2) no longer
 #: converged and the Jacobian check failed (measured at merge time)
 LEGACY = {"h_min": 2e-5, "rate": 0.2, "h_max": 0.5, "tip_rate": 0.4, "tip_radius": 1e-3,
-          "load_radius": 1e-12}
+          "load_radius": 1e-12, "ec_rate": 0.2, "ec_radius": 1e-3}
 
 
 def legacy_resolved(options):
@@ -77,9 +92,11 @@ def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf) 
     load_radius = c["c_l"] * m
     h_max = min(c["h_max"], L / 6.0)
     h_load = min(m / c["a"], 0.5 * h_max)
+    tip_radius = min(max(ell / c["c_t"], load_radius), 0.5)
     return {"h_load": h_load, "h_min": h_load, "load_radius": min(load_radius, 0.5),
-            "tip_radius": min(max(ell / c["c_t"], load_radius), 0.5),
-            "tip_rate": c["tip_rate"], "rate": c["rate"], "h_max": h_max}
+            "tip_radius": tip_radius, "tip_rate": c["tip_rate"], "rate": c["rate"],
+            "h_max": h_max, "ec_rate": c.get("ec_rate", c["rate"]),
+            "ec_radius": min(max(c.get("c_e", 0.0) * ell, tip_radius), 0.5)}
 
 
 def stiffest_modulus(config) -> float:

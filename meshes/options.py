@@ -5,9 +5,13 @@ Element size law (distance ``d`` to the contact point ``(0, 0)``; ``R_l = load_r
 
     h(d) = min(h_min + tip_rate · d, h_load)                                d ≤ R_l
     h(d) = h(R_l) + tip_rate · (d − R_l)                                    R_l < d ≤ R_t
-    h(d) = h(R_l) + tip_rate · (R_t − R_l) + rate · (d − R_t)               d > R_t
+    h(d) = h(R_t) + ec_rate · (d − R_t)                                     R_t < d ≤ R_e
+    h(d) = h(R_e) + rate · (d − R_e)                                        d > R_e
 
-capped at ``h_max`` (``R_t ≤ R_l``: no tip zone). By default ``h_min = h_load``: uniform over
+capped at ``h_max`` (``R_t ≤ R_l``: no tip zone; ``R_e = ec_radius ≤ R_t``: no elastocapillary
+zone). The elastocapillary zone grades the transition around ``ℓ = γs/(2 G_max)``, where the
+slope turns from Neumann's cone to the logarithmic far field, finer than the far field
+(issue 17: the slope at ``x = 2ℓ`` needs ``h ≲ 0.16 d`` there). By default ``h_min = h_load``: uniform over
 the Gaussian load, then sizes growing geometrically, by a factor ``≈ 1 + rate`` from one
 element to the next, to the cap ``h_max`` in the bulk. Between ``R_l`` and ``R_t`` the field is
 the Gaussian-smoothed Neumann cone and may be graded faster. A smaller explicit ``h_min``
@@ -31,7 +35,8 @@ from ridge.schema import POSITIVE, ConfigError, Range, setting
 __all__ = ["MeshOptions", "check_against_load", "AUTO_KEYS"]
 
 #: the size-law keys whose default 0 means "from the physics" (meshes.defaults)
-AUTO_KEYS = ("h_min", "rate", "h_max", "tip_rate", "tip_radius", "load_radius", "h_load")
+AUTO_KEYS = ("h_min", "rate", "h_max", "tip_rate", "tip_radius", "load_radius", "h_load",
+             "ec_rate", "ec_radius")
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,7 @@ class MeshOptions:
     h_min: float = setting(0.0, "element size over the load (|d| <= load_radius); 0: from "
                            "the physics, m/a_k (meshes.defaults)",
                            range=Range(0.0, 1.0, open_hi=True))
-    rate: float = setting(0.0, "size growth with distance beyond tip_radius; 0: from the "
+    rate: float = setting(0.0, "size growth with distance beyond ec_radius; 0: from the "
                           "physics (per degree)", range=Range(0.0, 2.0))
     h_max: float = setting(0.0, "largest element size (bulk of the layer); 0: from the "
                            "physics (per degree, a fraction of H)", range=Range(0.0, 1.0))
@@ -50,6 +55,12 @@ class MeshOptions:
     tip_radius: float = setting(0.0, "outer radius of the tip zone graded at tip_rate; 0: from "
                                 "the physics, a fraction of the elastocapillary length "
                                 "1/(2 G_max)", range=Range(0.0, 0.5))
+    ec_rate: float = setting(0.0, "size growth between tip_radius and ec_radius (the "
+                             "elastocapillary zone); 0: from the physics, or = rate when rate "
+                             "is given", range=Range(0.0, 2.0))
+    ec_radius: float = setting(0.0, "outer radius of the elastocapillary zone graded at "
+                               "ec_rate; 0: from the physics, a multiple of 1/(2 G_max)",
+                               range=Range(0.0, 0.5))
     load_radius: float = setting(0.0, "radius of the load zone, where sizes stay <= h_load; "
                                  "0: from the physics, a multiple of m",
                                  range=Range(0.0, 0.5))
@@ -68,7 +79,7 @@ class MeshOptions:
                              range=Range(1, 10**9))
 
     def __post_init__(self):
-        for key in ("rate", "tip_rate"):
+        for key in ("rate", "tip_rate", "ec_rate"):
             if getattr(self, key) > 2.0:
                 raise ConfigError(f"[mesh] {key} = {getattr(self, key):g}: must be in (0, 2] "
                                   "(larger rates give degenerate triangles)")
@@ -103,6 +114,8 @@ class MeshOptions:
         values = {k: getattr(self, k) or auto[k] for k in AUTO_KEYS}
         if not self.h_load:  # never coarser in the load zone than an explicit h_min
             values["h_load"] = max(values["h_load"], values["h_min"])
+        if not self.ec_rate and self.rate:  # an explicit far grading: no finer zone inside it
+            values["ec_rate"] = self.rate
         if not self.h_min:
             values["h_min"] = values["h_load"]
         if values["h_min"] >= values["h_max"]:
@@ -116,29 +129,37 @@ class MeshOptions:
                              "degree) first): " + ", ".join(k for k in AUTO_KEYS
                                                             if not getattr(self, k)))
 
-    def size(self, d):
-        """Target element size at distance ``d`` from the contact point."""
-        self._need_resolved()
+    def _knots(self):
+        """The zone radii ``R_l ≤ R_t ≤ R_e`` and the sizes there (before the cap)."""
         r_l = self.load_radius
         r_t = max(self.tip_radius, r_l)
+        r_e = max(self.ec_radius, r_t)
+        h_l = min(self.h_min + self.tip_rate * r_l, self.h_load)
+        h_t = h_l + self.tip_rate * (r_t - r_l)
+        return r_l, r_t, r_e, h_l, h_t, h_t + self.ec_rate * (r_e - r_t)
+
+    def size(self, d):
+        """Target element size at distance ``d`` from the contact point (module docstring)."""
+        self._need_resolved()
+        r_l, r_t, r_e, h_l, h_t, h_e = self._knots()
         if d <= r_l:
             return min(self.h_min + self.tip_rate * d, self.h_load, self.h_max)
-        h_l = min(self.h_min + self.tip_rate * r_l, self.h_load)
         if d <= r_t:
             return min(h_l + self.tip_rate * (d - r_l), self.h_max)
-        return min(h_l + self.tip_rate * (r_t - r_l) + self.rate * (d - r_t), self.h_max)
+        if d <= r_e:
+            return min(h_t + self.ec_rate * (d - r_t), self.h_max)
+        return min(h_e + self.rate * (d - r_e), self.h_max)
 
     def sizes(self, d: np.ndarray) -> np.ndarray:
-        """:meth:`size` at every entry of the array ``d`` (the same three zones, vectorised)."""
+        """:meth:`size` at every entry of the array ``d`` (the same four zones, vectorised)."""
         self._need_resolved()
         d = np.asarray(d, dtype=float)
-        r_l = self.load_radius
-        r_t = max(self.tip_radius, r_l)
-        h_l = min(self.h_min + self.tip_rate * r_l, self.h_load)
+        r_l, r_t, r_e, h_l, h_t, h_e = self._knots()
         load = np.minimum(np.minimum(self.h_min + self.tip_rate * d, self.h_load), self.h_max)
         tip = np.minimum(h_l + self.tip_rate * (d - r_l), self.h_max)
-        far = np.minimum(h_l + self.tip_rate * (r_t - r_l) + self.rate * (d - r_t), self.h_max)
-        return np.where(d <= r_l, load, np.where(d <= r_t, tip, far))
+        ec = np.minimum(h_t + self.ec_rate * (d - r_t), self.h_max)
+        far = np.minimum(h_e + self.rate * (d - r_e), self.h_max)
+        return np.where(d <= r_l, load, np.where(d <= r_t, tip, np.where(d <= r_e, ec, far)))
 
     def distance(self, x: float, y: float) -> float:
         """Distance of ``(x, y)`` to the refined segment ``[a, b] × {0}`` (the contact point
@@ -167,6 +188,8 @@ class MeshOptions:
                "tip_rate": self.tip_rate, "tip_radius": self.tip_radius,
                "algorithm": self.algorithm}
         key["load_radius"], key["h_load"] = self.load_radius, self.h_load
+        if self.ec_rate != self.rate and self.ec_radius > max(self.tip_radius, self.load_radius):
+            key["ec_rate"], key["ec_radius"] = self.ec_rate, self.ec_radius   # a fourth zone
         if any(self.refine_segment):  # the moving line's path (fem/moving.py)
             key["refine_segment"] = list(self.refine_segment)
         return key

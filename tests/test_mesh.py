@@ -127,17 +127,27 @@ def test_default_sizes_follow_the_physics(degree, m, G_max):
     ell = 1.0 / (2.0 * G_max)
     assert math.isclose(o.tip_radius, min(max(ell / c["c_t"], c["c_l"] * m), 0.5))
     assert (o.rate, o.tip_rate, o.h_max) == (c["rate"], c["tip_rate"], c["h_max"])
+    # the elastocapillary zone (P3): c_e ℓ, never inside the tip zone; P2 has none
+    assert math.isclose(o.ec_radius, min(max(c.get("c_e", 0.0) * ell, o.tip_radius), 0.5))
+    assert o.ec_rate == c.get("ec_rate", c["rate"])
     d = np.concatenate([[0.0], np.geomspace(1e-3 * m, 50.0, 4000)])
     h = np.array([o.size(x) for x in d])
     assert np.all(h[d <= o.load_radius] == o.h_min)
     assert np.all(np.diff(h) >= 0) and h[-1] == o.h_max
     # continuous, Lipschitz with the larger rate: no jump anywhere
-    assert np.all(np.diff(h) <= max(o.rate, o.tip_rate) * np.diff(d) * (1 + 1e-9))
+    assert np.all(np.diff(h) <= max(o.rate, o.tip_rate, o.ec_rate) * np.diff(d) * (1 + 1e-9))
+    # inside the elastocapillary zone the law grows at ec_rate, beyond it at rate
+    if o.ec_radius > 1.01 * o.tip_radius and o.ec_radius < 0.5 * o.h_max / o.rate:
+        a, b = o.tip_radius * 1.001, o.ec_radius * 0.999
+        assert math.isclose((o.size(b) - o.size(a)) / (b - a), o.ec_rate, rel_tol=1e-9)
+        a, b = o.ec_radius * 1.001, o.ec_radius * 1.01
+        assert math.isclose((o.size(b) - o.size(a)) / (b - a), o.rate, rel_tol=1e-9)
     # a short layer keeps >= 6 bulk elements along it (L = 3: check_against_load refuses L/4)
     assert MeshOptions().resolved(m=m, G_max=G_max, degree=degree, L=3.0).h_max == \
         min(c["h_max"], 0.5)
     # an explicit number is kept; a finer explicit h_min grades up to h_load in the load zone
-    assert MeshOptions(rate=0.33).resolved(m=m, G_max=G_max, degree=degree).rate == 0.33
+    explicit = MeshOptions(rate=0.33).resolved(m=m, G_max=G_max, degree=degree)
+    assert explicit.rate == 0.33 and explicit.ec_rate == 0.33   # no finer zone inside it
     fine = MeshOptions(h_min=o.h_min / 100).resolved(m=m, G_max=G_max, degree=degree)
     assert fine.h_load == o.h_load and fine.size(0.0) == o.h_min / 100
     assert fine.size(o.load_radius) == o.h_load
@@ -163,6 +173,7 @@ def test_vectorised_sizes_are_the_size_law(degree):
     from ridge.config import parse_config
 
     opts = for_config(parse_config({"fem": {"degree": degree}}))
-    d = np.concatenate([[0.0, opts.load_radius, max(opts.tip_radius, opts.load_radius)],
+    d = np.concatenate([[0.0, opts.load_radius, max(opts.tip_radius, opts.load_radius),
+                         max(opts.ec_radius, opts.tip_radius, opts.load_radius)],
                         np.geomspace(1e-9, 30.0, 500)])
     assert np.array_equal(opts.sizes(d), [opts.size(float(v)) for v in d])

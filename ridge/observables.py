@@ -110,6 +110,21 @@ def probe_of_column(name: str) -> float | None:
 
 
 # --- refinement of extrema ------------------------------------------------------------------
+def _quadratic_roots(A: float, B: float, C: float) -> list[float]:
+    """The real roots of ``A s² + B s + C`` (a double root once; none for ``A = B = 0``), by
+    the cancellation-free form ``q = −(B + sign(B)√(B² − 4AC))/2``, roots ``q/A`` and
+    ``C/q`` (Press et al., *Numerical Recipes*, 3rd ed., §5.6). What ``numpy.roots`` gave
+    here, without its companion-matrix eigenvalues (980 calls were 0.1 s of a 1.4 s run); a
+    pair whose imaginary parts are below 1e−12 counts as the double root, as before."""
+    if A == 0.0:
+        return [] if B == 0.0 else [-C / B]
+    disc = B * B - 4.0 * A * C
+    if disc < 0.0:
+        return [-B / (2.0 * A)] if math.sqrt(-disc) / (2.0 * abs(A)) < 1e-12 else []
+    q = -0.5 * (B + math.copysign(math.sqrt(disc), B))
+    return [q / A] if q == 0.0 else [q / A, C / q]
+
+
 def _hermite_extremum(x0, x1, f0, f1, d0, d1):
     """Extremum of the cubic Hermite interpolant on ``[x0, x1]`` where ``d`` changes sign."""
     h = x1 - x0
@@ -117,8 +132,7 @@ def _hermite_extremum(x0, x1, f0, f1, d0, d1):
     a = 2 * f0 - 2 * f1 + h * d0 + h * d1
     b = -3 * f0 + 3 * f1 - 2 * h * d0 - h * d1
     c = h * d0
-    roots = np.roots([3 * a, 2 * b, c]) if abs(a) > 0 or abs(b) > 0 else np.array([])
-    roots = [r.real for r in roots if abs(r.imag) < 1e-12 and -1e-9 <= r.real <= 1 + 1e-9]
+    roots = [r for r in _quadratic_roots(3 * a, 2 * b, c) if -1e-9 <= r <= 1 + 1e-9]
     if not roots:  # derivative data inconsistent with values: fall back to linear root of d
         s = d0 / (d0 - d1)
     else:

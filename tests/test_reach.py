@@ -193,7 +193,8 @@ def test_a_fem_failure_exits_1_with_its_message_not_a_segfault(tmp_path):
         "sys.exit(main(sys.argv[1:]))\n")
     r = subprocess.run([sys.executable, "-c", script, "run", str(GROWTH), "--out",
                         str(tmp_path / "f"), "--set", "solver=fem", "--set", "G=1e-3", *REDUCED,
-                        "--set", "L=50"],  # the crash depends on the memory layout: seen at 50
+                        "--set", "L=50",  # the crash depends on the memory layout: seen at 50
+                        "--set", 'time.method="step"'],  # the stepping solver's block start
                        capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 1, (r.returncode, r.stderr[-500:])
     assert r.stderr.strip().count("\n") == 0 and "solver failed" in r.stderr, r.stderr

@@ -43,7 +43,7 @@ of ``|x − c|`` — superconvergent patch recovery in the sense of Zienkiewicz 
 1331 (1992), DOI 10.1002/nme.1620330702, on the boundary trace. Used only where that window
 stays outside the load zone (the Gaussian is not smooth in ``t``), beyond ``2ℓ`` (the
 transition at ``x ~ ℓ`` is not smooth enough in ``t`` either) and inside the top.
-Inside the load zone (``|x − c| < m``) of a mirror-symmetric load the same noise meets a
+Inside the load zone (``|x − c| ≤ m``) of a mirror-symmetric load the same noise meets a
 slope that vanishes at the centre (3e−4 of Neumann's at ``x = m/10`` for ``G = 1e4``,
 ``m = 1e−2``): there the patch is the least-squares fit of ``u_y`` even (``u_x`` odd) in
 ``x − c`` over the uniform load-zone nodes (:data:`CENTRE_TERMS`).
@@ -113,7 +113,9 @@ def far_field(config, mesh_options):
                     symmetric=bool(total.mirror_symmetric and not total.pressures))
 
 
-#: the load-zone patch: points with |x − c| < m, nodes with |x − c| < min(2m, r_in), u_y
+#: the load-zone patch: points with |x − c| ≤ m (x = m itself was left to the two-edge
+#: recovery, between this patch and the far one: P2 5.3e−4, P3 7.1e−5 in the slope there at
+#: G = 1e4, m = 1e−2; now 6.4e−6, 3.0e−5), nodes with |x − c| < min(2m, r_in), u_y
 #: even (u_x odd) in x − c, CENTRE_TERMS + 1 terms: powers up to 16 (17) — measured on the P3
 #: defaults at m = 1e−2 against exact, slope at x = 1e−3, 2e−3, 5e−3: G = 1e4 1.1e−4 → 5.5e−5
 #: (two-edge: 2.7e−3; the slope there is 3e−4 of Neumann's), G = 0.1 4.6e−5 → 2.1e−6,
@@ -139,7 +141,7 @@ def _centre_rows(xn: np.ndarray, x: np.ndarray, far: FarField):
     out = []
     for i, xp in enumerate(x):
         zp = (xp - far.centre) / R
-        if not abs(xp - far.centre) < far.m:
+        if not abs(xp - far.centre) <= far.m:
             continue
         d_even = np.where(j > 0, 2 * j * zp ** np.maximum(2 * j - 1, 0), 0.0) / R
         d_odd = (2 * j + 1) * zp ** (2 * j) / R

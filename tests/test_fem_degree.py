@@ -97,6 +97,17 @@ ENDS = {"G=1e-3": ["material.G=0.001", "geometry.L=200"], "G=1e4": ["material.G=
 BOUNDS = {end: (1e-4, 1e-4, 1e-4) for end in ENDS}
 
 
+def test_defaults_on_the_paper_0plus_state_are_within_5e_6():
+    """The paper's growth mesh (``G_max = G + G1 = 100.1``) at its hardest state, ``0⁺`` (the
+    static ridge at 100.1), within 5e−6 in ``u_y,max`` and both slopes: half of issue 17's
+    FEM–BEM agreement target at the defaults (1e−5; the BEM's own error is 5.5e−7 / 1.1e−6).
+    Measured −2.3e−6 / −2.1e−7 / −1.2e−6 with the elastocapillary zone of meshes.defaults;
+    the former P3 law (no such zone, far rate 0.4) gave −2.2e−5 / +6.9e−6 / −3.8e−5."""
+    cfg, prof, solver = static(["material.G=100.1"])
+    e_uy, e_s3, e_s2 = errors(cfg, prof)
+    assert max(e_uy, e_s3, e_s2) < 5e-6, (e_uy, e_s3, e_s2)
+
+
 @pytest.mark.parametrize("end", list(ENDS))
 def test_defaults_meet_the_target_at_the_ends_of_the_ranges(end):
     cfg, prof, solver = static(ENDS[end])

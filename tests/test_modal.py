@@ -603,6 +603,27 @@ def test_fem_projection_only_where_orthogonalisation_cancelled(monkeypatch):
     assert np.max(np.abs(hist[:, 1:] - every[:, 1:]) / scale) < 1e-10
 
 
+@pytest.mark.fem
+def test_fem_and_bem_at_their_defaults_agree_to_1e_5_over_the_paper_growth():
+    """Issue 17's gate where no exact solution exists is FEM against BEM: at their defaults
+    (``[time] method = "auto"``: both modal, no time error; the P3 mesh with its
+    elastocapillary zone, the quadratic BEM) the paper's growth histories of ``u_y,max`` and
+    of the slope at 1e−2 agree within 1e−5 at every one of the 488 times (measured 2.8e−6 /
+    1.8e−7), and each is within 5e−6 of the exact solution (2.5e−6 / 1.2e−6 FEM, 5.5e−7 /
+    1.1e−6 BEM). Stepped, both carried the default grid's 3e−5 time error."""
+    import ridge
+
+    base = {"case": "growth", "output": {"fields": False}}
+    runs = {s: ridge.run({**base, "solver": s}) for s in ("fourier", "fem", "bem")}
+    for s in ("fem", "bem"):
+        assert runs[s].summary["solver_info"]["time_method"]["method"] == "modal"
+    for col in ("uy_max", "slope_at_0.01"):
+        f, b, e = (runs[s].history[col] for s in ("fem", "bem", "fourier"))
+        assert len(f) == len(b) == len(e) == 488
+        assert np.max(np.abs(f / b - 1)) < 1e-5, col
+        assert np.max(np.abs(f / e - 1)) < 5e-6 and np.max(np.abs(b / e - 1)) < 5e-6, col
+
+
 def test_bad_method_is_one_line():
     with pytest.raises(ConfigError, match=r"\[time\] method = 'implicit': must be one of auto, step, modal"):
         parse_config({"time": {"method": "implicit"}})

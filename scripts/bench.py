@@ -34,7 +34,10 @@ import tomllib  # noqa: E402
 
 SCRATCH = ROOT / "out" / "bench"
 BASE = tomllib.loads((ROOT / "configs" / "growth.toml").read_text())
-COMMON = ["output.snapshots=[0.0, 6.0]", "output.fields=false", "output.late_rate_from=2"]
+#: time.method = "step": these are the stepping method's timings and step ladders (the default
+#: "auto" runs the FEM and BEM modal here, scripts/bench_modal.py measures that)
+COMMON = ["output.snapshots=[0.0, 6.0]", "output.fields=false", "output.late_rate_from=2",
+          'time.method="step"']
 
 
 def run(name: str, sets: list[str]):

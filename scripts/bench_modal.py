@@ -117,7 +117,7 @@ def main(argv=None) -> int:
     variants = []
     for v in args.variants.split(","):
         if v == "step":
-            variants.append(("step", {}))
+            variants.append(("step", {"method": "step"}))
         elif v == "modal":
             variants.append(("modal", {"method": "modal"}))
         else:

@@ -57,8 +57,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     dt_first = 1e-5
     t_end = dt_first * (args.steps - 1)
-    sets = ["solver=fem", f"mesh.h_max={args.h_max}", "mesh.rate=0.05", f"time.t_end={t_end}",
-            "time.steps_per_block=32", "output.snapshots=[0.0]", "output.fields=false"]
+    # time.method = "step": the per-step cost under MPI is the stepping method's (auto: modal)
+    sets = ['time.method="step"', "solver=fem", f"mesh.h_max={args.h_max}", "mesh.rate=0.05",
+            f"time.t_end={t_end}", "time.steps_per_block=32", "output.snapshots=[0.0]",
+            "output.fields=false"]
     scratch = ROOT / "out" / "scale"
     # build (and cache) the mesh once, outside the timings
     run(1, scratch / "warm", sets[:-4] + ["case=static", "output.fields=false"])

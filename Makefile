@@ -57,10 +57,13 @@ paper: $(SETUP)
 	$(PY) scripts/paper.py --out results --runs $(OUT)/paper-runs
 
 ## make bench: timings, FEM breakdown, BEM recursion vs history sum, accuracy-cost curves;
-## the FEM's P2/P3 frontier and its default meshes across the G and m ranges (results/bench/fem_*)
+## the FEM's P2/P3 frontier and its default meshes across the G and m ranges (results/bench/fem_*);
+## the modal time method against stepping, and the FEM's 1e-6 frontier (results/modal/)
 bench: $(SETUP)
 	$(PY) scripts/bench.py
 	$(PY) scripts/bench_fem.py --defaults --frontier
+	$(PY) scripts/bench_modal.py
+	$(PY) scripts/bench_modal.py --frontier --solvers fem --variants modal --tag _frontier
 
 ## make converge: the refinement studies of results/convergence/*.toml (several minutes)
 converge: $(SETUP)

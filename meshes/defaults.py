@@ -35,8 +35,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["SIZES", "LEGACY", "physics_sizes", "for_config", "legacy_resolved",
-           "stiffest_modulus", "sizes_used"]
+__all__ = ["SIZES", "STEPPED", "LEGACY", "physics_sizes", "for_config", "marches_in_steps",
+           "legacy_resolved", "stiffest_modulus", "sizes_used"]
 
 #: per degree: h_min = m/a, load_radius = c_l m, tip_radius = ℓ/c_t, tip_rate, the
 #: elastocapillary zone's ec_radius = c_e ℓ and ec_rate (absent: no such zone, ec_rate = rate),
@@ -62,6 +62,13 @@ SIZES = {
     3: {"a": 3.0, "c_l": 2.0, "c_t": 20.0, "tip_rate": 0.8, "c_e": 3.0, "ec_rate": 0.16,
         "rate": 0.27, "h_max": 1.0},
 }
+#: ... and for a history marched in steps (``[time] method = "step"``, a moving line): the
+#: spatial error is balanced against the default grid's time error (3e−5 on the paper's growth,
+#: 1e−4 for issue 13's moving line), so P3 keeps the three-zone law it was verified with there
+#: (paper's 0⁺: −2.2e−5 / −3.8e−5 at 9.9k DOFs; the modal law's 22.7k DOFs would make a stepped
+#: growth 2.6x dearer, 8.9 s against 3.4 s CPU, measured, for an error the time step still
+#: sets, and issue 13's moving run ~2x over its 60 s)
+STEPPED = {3: {"a": 3.0, "c_l": 2.0, "c_t": 5.0, "tip_rate": 0.8, "rate": 0.4, "h_max": 1.0}}
 
 
 #: the fixed sizes before issue 17 (no uniform load zone: a zone of 1e−12), on which the
@@ -81,13 +88,15 @@ def legacy_resolved(options):
     return dataclasses.replace(options, **values)
 
 
-def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf) -> dict:
+def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf,
+                  stepped: bool = False) -> dict:
     """The size-law numbers for load width ``m``, stiffest modulus ``G_max`` (``γs/H`` units),
     element degree and layer length ``L`` (a short layer keeps at least 6 bulk elements along
-    its length: ``h_max ≤ L/6``; :func:`meshes.options.check_against_load` refuses ``L/4``)."""
+    its length: ``h_max ≤ L/6``; :func:`meshes.options.check_against_load` refuses ``L/4``);
+    ``stepped``: for a history marched in steps (:data:`STEPPED`)."""
     if degree not in SIZES:
         raise ValueError(f"degree = {degree}: no default mesh sizes (have {sorted(SIZES)})")
-    c = SIZES[degree]
+    c = STEPPED.get(degree, SIZES[degree]) if stepped else SIZES[degree]
     ell = 1.0 / (2.0 * G_max)  # elastocapillary length γs/(2 G_max), H = γs = 1
     load_radius = c["c_l"] * m
     h_max = min(c["h_max"], L / 6.0)
@@ -127,7 +136,16 @@ def for_config(config):
         mesh = dataclasses.replace(mesh, tip_rate=min(TANGENTIAL_TIP_RATE,
                                                       SIZES[fem.element_degree]["tip_rate"]))
     return mesh.resolved(config.params.m, stiffest_modulus(config), fem.element_degree,
-                         L=config.params.L)
+                         L=config.params.L, stepped=marches_in_steps(config))
+
+
+def marches_in_steps(config) -> bool:
+    """A history the FEM marches in time steps (``ridge.solvers.time_method``): the mesh law
+    of :data:`STEPPED`. Static runs and modal histories have no time error: :data:`SIZES`."""
+    from ridge.parameters import Case
+    from ridge.solvers import time_method
+
+    return Case(config.case) is not Case.STATIC and time_method(config)[0] == "step"
 
 
 def sizes_used(options) -> dict:

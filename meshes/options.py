@@ -102,15 +102,16 @@ class MeshOptions:
         return all(getattr(self, k) > 0 for k in AUTO_KEYS)
 
     def resolved(self, m: float, G_max: float, degree: int = 2,
-                 L: float = math.inf) -> "MeshOptions":
+                 L: float = math.inf, stepped: bool = False) -> "MeshOptions":
         """These options with every ``0`` of :data:`AUTO_KEYS` replaced by its physics-based
         value (:func:`meshes.defaults.physics_sizes`); explicit numbers are kept. ``G_max``: the
-        stiffest modulus the run solves with (``G`` static, ``G + Σ G_i`` at ``0⁺``)."""
+        stiffest modulus the run solves with (``G`` static, ``G + Σ G_i`` at ``0⁺``);
+        ``stepped``: the law for a history marched in steps (``meshes.defaults.STEPPED``)."""
         import dataclasses
 
         from .defaults import physics_sizes
 
-        auto = physics_sizes(m=m, G_max=G_max, degree=degree, L=L)
+        auto = physics_sizes(m=m, G_max=G_max, degree=degree, L=L, stepped=stepped)
         values = {k: getattr(self, k) or auto[k] for k in AUTO_KEYS}
         if not self.h_load:  # never coarser in the load zone than an explicit h_min
             values["h_load"] = max(values["h_load"], values["h_min"])

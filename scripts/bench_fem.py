@@ -59,7 +59,9 @@ from ridge.timegrid import TimeGrid  # noqa: E402
 
 
 def build(overrides):
-    cfg = load_config(None, ['solver="fem"'] + list(overrides))
+    # time.method = "step": sections 1-3 and 5 study the stepped history (its space and time
+    # errors, its cost per step); the default "auto" runs modal (scripts/bench_modal.py)
+    cfg = load_config(None, ['solver="fem"', 'time.method="step"'] + list(overrides))
     p = cfg.params
     x = surface_grid(p.L, p.m, cfg.output.probes, cfg.output.points_per_decade, cfg.x_lo)
     grid = None if cfg.case.value == "static" else TimeGrid.build(cfg.time, cfg.output.snapshots)

@@ -166,13 +166,37 @@ def test_fem_create_refuses_bad_mesh_before_gmsh_runs(monkeypatch):
         create(cfg, np.array([0.0]), None)
 
 
+def test_a_stepped_history_gets_the_stepped_law_and_a_modal_one_the_fine_law():
+    """meshes.defaults.marches_in_steps: the paper's growth under the default ``"auto"`` (modal)
+    and a static run get :data:`SIZES` (P3: the elastocapillary zone), the same growth asked to
+    step — and a moving line, which always steps — :data:`STEPPED` (P3: the three-zone law whose
+    spatial error the stepped time error still exceeds); an explicit number stays explicit."""
+    from meshes.defaults import STEPPED, for_config
+    from ridge.config import parse_config
+    from ridge.loads import LoadSettings
+
+    fem = {"solver": "fem", "fem": {"degree": 3}}
+    modal = for_config(parse_config(fem))
+    static = for_config(parse_config({**fem, "case": "static"}))
+    step_cfg = parse_config({**fem, "time": {"method": "step"}})
+    stepped = for_config(step_cfg)
+    moving = for_config(step_cfg.replace(time=parse_config({}).time,
+                                         loading=LoadSettings(velocity=0.1)))
+    assert modal.ec_rate == 0.16 and modal.rate == 0.27 and static.ec_rate == 0.16
+    for o in (stepped, moving):
+        assert (o.rate, o.ec_rate, o.tip_rate) == (STEPPED[3]["rate"],) * 2 + (0.8,)
+    assert modal.estimated_cells(50.0) > 1.5 * stepped.estimated_cells(50.0)
+    explicit = for_config(parse_config({**fem, "mesh": {"rate": 0.3}}))
+    assert explicit.rate == explicit.ec_rate == 0.3
+
+
 @pytest.mark.parametrize("degree", [2, 3])
 def test_vectorised_sizes_are_the_size_law(degree):
     # MeshOptions.sizes (the cell estimate's) against the scalar law at every zone and border
     from meshes.defaults import for_config
     from ridge.config import parse_config
 
-    opts = for_config(parse_config({"fem": {"degree": degree}}))
+    opts = for_config(parse_config({"solver": "fem", "fem": {"degree": degree}}))
     d = np.concatenate([[0.0, opts.load_radius, max(opts.tip_radius, opts.load_radius),
                          max(opts.ec_radius, opts.tip_radius, opts.load_radius)],
                         np.geomspace(1e-9, 30.0, 500)])

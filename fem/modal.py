@@ -584,8 +584,9 @@ class ReducedBasis:
 class FemModal:
     """The FEM solver's set-up; its history from the modes of the reduced pencil.
 
-    Measured on the paper's growth case at the default P3 mesh (9777 DOFs; loaded 2-core
-    machine, CPU s in-process), the largest energy-error bound over the candidates as the greedy
+    Measured on the paper's growth case at the former default P3 mesh (9777 DOFs, the one a
+    stepped history still gets: ``meshes.defaults.STEPPED``; loaded 2-core machine, CPU s
+    in-process), the largest energy-error bound over the candidates as the greedy
     adds poles, ``DEPTH = 12``: 4.9e−4 (``G0``, ``G∞``), 7.7e−11 (+ ``μ = 25.1``), then 7.9e−12,
     1.2e−11 (a round-off floor, where the build stops: :meth:`_stalled`). With ``DEPTH = 8``:
     9.2e−3, 7.8e−7, 6.8e−9, 7.5e−12, then 9.5e−12 to 1.05e−11 (5 poles to pass 1e−9; on the
@@ -597,7 +598,11 @@ class FemModal:
     than the energy norm — at 7.5e−12 they are 4.7e−9 / 9.5e−10 / 2.4e−10; the default 3-pole
     basis (7.7e−11) 2.6e−9 / 1.3e−8 / 3.6e−9. The default ``modal_rtol = 1e−9`` asks for the
     latter: 36 vectors, ~1.0 s CPU for the basis (factorisations 0.23 s, back-substitutions
-    0.38 s, the bounds 0.12 s of it). The ``0⁺`` / relaxed states differ from their direct
+    0.38 s, the bounds 0.12 s of it) before the batched bounds and projections, the reused
+    analysis and the displacement-block products (:class:`ReducedBasis`); on today's modal
+    default mesh (22.7k DOFs) the same 3-pole, 36-vector basis (bound 7.9e−11, 65
+    back-substitutions, 12 projected vectors) takes 0.9–1.1 s, the whole run 1.3–1.5 s
+    (results/modal/bench.csv). The ``0⁺`` / relaxed states differ from their direct
     solves by 2.7e−12 / 1.8e−10 (the relaxed state's floor: ``modal_rtol`` below ~2e−10
     always steps).
     """

@@ -42,8 +42,10 @@ class TimeSettings:
                          "2 = quadratic (second order for any Δt/τ; see ridge.zener)",
                          range=Range(1, 2))
     #: "auto" (issue 17): the modal history wherever it applies (ridge.solvers.time_method) —
-    #: no time error, and on the paper's growth case the cheaper of the two (FEM 0.8 s against
-    #: 3.4 s stepping, BEM 1.6 s against 2.2 s, measured: results/modal/bench.csv)
+    #: no time error, and on the paper's growth case the cheaper of the two: FEM 1.4 s CPU for
+    #: 2.5e−6 / 1.2e−6 (u_y,max / slope(1e−2), 22.7k DOFs) against 3.5 s for 2.9e−5 / 3.8e−5
+    #: stepped (its 9.9k-DOF mesh, meshes.defaults.STEPPED), BEM 0.7 s for 5.5e−7 / 1.1e−6
+    #: against 1.5 s for 3.2e−5 / 1.4e−6 (results/modal/bench.csv)
     method: str = setting("auto", "time method: 'auto' (modal where the load is fixed in space "
                           "and the solver has a modal form, else step), 'step' (the recursion "
                           "on this grid) or 'modal' (closed-form modal history, no time error, "

@@ -20,11 +20,14 @@ small space:
    Gram–Schmidt applied twice (CGS2, "twice is enough": Giraud, Langou, Rozložník, *Comput.
    Math. Appl.* 50, 1069 (2005), DOI 10.1016/j.camwa.2005.08.009), every pole's solution
    first, then its moments; a vector whose part new to the basis is below ``DROP`` of its
-   norm is dropped (rank-revealing). A kept vector that orthogonalisation shrank below
-   :data:`PROJECT_BELOW` of its norm is then made divergence free to one solve's round-off by
-   a projection (one back-substitution, :meth:`ReducedBasis._add`): without it the normalised
+   norm is dropped (rank-revealing). Each kept vector is then made divergence free to one
+   solve's round-off by a projection (one back-substitution, :meth:`ReducedBasis._add`; a
+   group's made together, :meth:`ReducedBasis._project`): without it the normalised
    difference of two nearly equal solves carried their round-off divergence and pressure
-   amplified, and the reduced problem went indefinite.
+   amplified, and the reduced problem went indefinite. Every vector, also those that
+   orthogonalisation hardly shrank: projecting only those it shrank below a tenth raised the
+   bound's round-off floor on a small mesh from 4.6e−13 to 2.6e−10 (measured; on the paper's
+   mesh nothing changed).
 3. **Galerkin projection** ``K_r = QᵀKQ`` (≈ I), ``S_r = QᵀS_tQ``, ``f_r = QᵀF₁`` on the
    divergence-free displacements: symmetric, ``K_r`` positive definite, ``S_r`` semi-definite,
    so every mode relaxes; :func:`ridge.modal.decompose` (``eigh``), then the closed-form step
@@ -69,15 +72,9 @@ __all__ = ["create", "refusal", "FemModal", "ReducedBasis", "Factorisation"]
 
 #: a vector whose component new to the basis is below this fraction of its K-norm is dropped
 DROP = 1e-12
-#: a vector is projected onto the divergence-free space (one back-substitution,
-#: :meth:`ReducedBasis._add`) only when orthogonalisation — against the pole's own earlier
-#: moments and then against the basis — left less than this fraction of its K-norm: the
-#: round-off divergence of the solves it combines is amplified by at most the inverse of that
-#: fraction, 10x here. Measured on the paper's growth case (P3 default and frontier meshes):
-#: the 24 vectors of the poles G0 and G∞ keep 0.49-1.0 of their norm, those of the third pole
-#: 1.1e-4-1.6e-4 (nearly in the span: projected, as before); skipping the 24 projections
-#: changed the history by < 1e-10 (tests/test_modal.py)
-PROJECT_BELOW = 0.1
+#: the pole's own orthogonalisation takes ``K v`` by the same combination (no product) unless
+#: it left less than this fraction of ``v``'s K-norm (then ``K v`` afresh: its round-off)
+RECUR_BELOW = 0.1
 
 
 class Factorisation:
@@ -242,6 +239,11 @@ class ReducedBasis:
     """A K-orthonormal basis of snapshots of ``x(μ) = A(μ)⁻¹ F₁`` (module docstring, 1–3),
     each pole with its own live :class:`Factorisation`."""
 
+    #: a commit's projections made together (one solve with many right-hand sides per
+    #: factorisation, :meth:`_project`); ``False``: one by one, as each vector comes (the same
+    #: basis to round-off: tests/test_modal.py)
+    BATCH = True
+
     def __init__(self, fem: FemSolver, depth: int):
         from dolfinx import fem as dfem
 
@@ -264,7 +266,7 @@ class ReducedBasis:
         self.cpu: dict[str, float] = {}          # CPU seconds: factorise, back_substitute, ...
         self.back_substitutions = 0
         self.dropped = 0
-        self.projected = 0                       # vectors projected (PROJECT_BELOW)
+        self.projected = 0                       # vectors projected (all of them)
         self.reanalyses_saved = 0                # poles factorised on a retired KSP
         self._tmp = fem.F1.duplicate()
         self.first = {}                          # μ -> the direct solve there (a Function)
@@ -317,13 +319,11 @@ class ReducedBasis:
         self.K.mult(v, self._tmp)
         return math.sqrt(max(v.dot(self._tmp), 0.0))
 
-    def _add(self, x, factor: Factorisation, kept: float = 1.0, kx=None,
-             flagged: list | None = None) -> bool:
+    def _add(self, x, factor: Factorisation, kx=None, flagged: list | None = None) -> bool:
         """Add the state ``x`` (displacement and pressure) to the basis unless it is dependent.
 
-        The basis holds displacements only, each discretely divergence free to ~10 solves'
-        round-off: orthogonalised (CGS2); when that (with the pole's own orthogonalisation,
-        ``kept``) left less than :data:`PROJECT_BELOW` of its norm, projected onto the
+        The basis holds displacements only, each made exactly (to one solve's round-off)
+        discretely divergence free: orthogonalised (CGS2), then projected onto the
         divergence-free space by one back-substitution with the pole's factorisation,
         ``A(μ) w = [(μK + S_t) v_u; 0]`` (``w_u`` is the ``A(μ)``-orthogonal projection of
         ``v_u``), and orthonormalised again (:meth:`_project`; with ``flagged`` given the
@@ -345,13 +345,11 @@ class ReducedBasis:
         if not norm > DROP * norm0:
             self.dropped += 1
             return False
-        project = kept * norm < PROJECT_BELOW * norm0   # cancellation (docstring)
         self._append(v, full, norm)
-        if project:
-            if flagged is None:
-                self._project([(len(self.Q) - 1, factor)])
-            else:
-                flagged.append((len(self.Q) - 1, factor))
+        if flagged is None:
+            self._project([(len(self.Q) - 1, factor)])
+        else:
+            flagged.append((len(self.Q) - 1, factor))
         return True
 
     def _append(self, v, full, norm: float) -> None:
@@ -439,7 +437,7 @@ class ReducedBasis:
                     v.maxpy(coeff, own)
                     kv.maxpy(coeff, k_own)    # K v by the same combination: no product
             norm = math.sqrt(max(v.dot(kv), 0.0))
-            if norm < PROJECT_BELOW * norm0:  # cancellation: K v afresh (its round-off)
+            if norm < RECUR_BELOW * norm0:    # cancellation: K v afresh (its round-off)
                 norm = self._knorm(v)
                 kv = self._tmp.copy()
             if not norm > DROP * norm0:
@@ -448,7 +446,7 @@ class ReducedBasis:
             kv.scale(1.0 / norm)
             own.append(v)
             k_own.append(kv)
-            self._pending.setdefault(k, []).append((v, factor, norm / norm0, kv))
+            self._pending.setdefault(k, []).append((v, factor, kv))
             if k == depth - 1:
                 break
             k_own[-1].copy(rhs)           # next moment: A_f⁻¹ K x̂_k
@@ -460,13 +458,13 @@ class ReducedBasis:
     def commit(self) -> None:
         """Add the queued vectors to the basis: every pole's ``x₀`` first, then every first
         moment, and so on — the solutions themselves are never the ones dropped as dependent."""
-        flagged = []
+        flagged = [] if self.BATCH else None
         for k in sorted(self._pending):
-            for v, factor, kept, kv in self._pending[k]:
-                self._add(v, factor, kept, kv, flagged)
+            for v, factor, kv in self._pending[k]:
+                self._add(v, factor, kv, flagged)
             self.marks.append(len(self.Q))
         self._pending = {}
-        if flagged:
+        if flagged:                               # the group's projections, together
             self._project(flagged)
             self.marks[-1] = len(self.Q)
 

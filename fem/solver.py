@@ -251,9 +251,9 @@ class FemSolver:
 
         t0 = time.perf_counter()
         self.K = fpetsc.create_matrix(a_pattern)
+        self.A_base = self.K.duplicate()   # the same pattern, zeros: one sparsity build, not two
         compat.assemble_matrix(self.K, self._k_form, bcs=self.bcs, diagonal=0.0)
         self.K.assemble()
-        self.A_base = fpetsc.create_matrix(a_pattern)
         compat.assemble_matrix(self.A_base, self._b_form, bcs=self.bcs, diagonal=1.0)
         self.A_base.assemble()
         self.A = self.A_base.duplicate(copy=True)

@@ -55,3 +55,17 @@ def test_time_order_of_the_solvers(tmp_path, solver, extra):
     assert main(["converge", str(study), "--out", str(tmp_path / "o"), "--quiet"]) == 0
     result = json.loads((tmp_path / "o" / "orders.json").read_text())
     assert result["observed_order"]["uy_max"] > 2.0 - 0.1, result["levels"]
+
+
+def test_a_time_step_study_refuses_the_modal_method(tmp_path, capsys):
+    """A study refining a time-step key studies stepping: under the default ``"auto"`` its
+    levels step (test above: order 2 observed); an explicit ``"modal"`` has no step to refine
+    and is refused in one line naming the key, exit 2, before any level runs."""
+    study = tmp_path / "dt.toml"
+    study.write_text('[study]\nbase = "configs/growth.toml"\nset = ["solver=bem", '
+                     '\'time.method="modal"\']\nvary = "time.steps_per_block"\n'
+                     'values = [4, 8, 16]\n')
+    assert main(["converge", str(study), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "time.steps_per_block" in err and "modal" in err, err
+    assert not (tmp_path / "o").exists()

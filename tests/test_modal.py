@@ -581,26 +581,28 @@ def test_auto_steps_a_moving_line():
 
 
 @pytest.mark.fem
-def test_fem_projection_only_where_orthogonalisation_cancelled(monkeypatch):
-    """:data:`fem.modal.PROJECT_BELOW`: a basis vector is projected onto the divergence-free
-    space only when orthogonalisation left less than a tenth of it. Against projecting every
-    vector (the threshold at infinity) the history is the same to 1e−10 of each column's scale
-    (round-off of a few solves: measured 6e−12 on the paper's default P3 mesh) while fewer
-    back-substitutions are made — one per vector left unprojected."""
+def test_fem_batched_projections_are_the_one_by_one_basis(monkeypatch):
+    """``ReducedBasis.BATCH``: a commit's projections onto the divergence-free space made
+    together (one MUMPS solve with many right-hand sides per factorisation, then the group
+    orthonormalised again) against one by one as each vector comes: the same history to 1e−10
+    of each column's scale, the same back-substitution count, and both at the bound's round-off
+    floor — 3 poles, bound below 1e−11 (measured 6.6e−13; projecting only the vectors that
+    orthogonalisation shrank below a tenth had left 3.8e−10 here, and the 1e−10 of the
+    tiny-steps test above then fell back to stepping)."""
     import fem.modal as fm
 
     cfg = _cfg(FEM_SMALL, method="modal")
     hist, info = _fem_history(cfg)
-    monkeypatch.setattr(fm, "PROJECT_BELOW", math.inf)
-    every, info_all = _fem_history(cfg)
-    tm, tm_all = info["time_method"], info_all["time_method"]
-    assert tm["method"] == tm_all["method"] == "modal"
-    assert tm_all["projected_vectors"] == tm_all["basis_size"]
-    assert tm["projected_vectors"] < tm["basis_size"]
-    assert (tm_all["back_substitutions"] - tm["back_substitutions"]
-            == tm_all["projected_vectors"] - tm["projected_vectors"])
-    scale = np.abs(every[:, 1:]).max(axis=0)
-    assert np.max(np.abs(hist[:, 1:] - every[:, 1:]) / scale) < 1e-10
+    monkeypatch.setattr(fm.ReducedBasis, "BATCH", False)
+    single, info_1 = _fem_history(cfg)
+    tm, tm_1 = info["time_method"], info_1["time_method"]
+    assert tm["method"] == tm_1["method"] == "modal"
+    assert tm["projected_vectors"] == tm["basis_size"] == tm_1["projected_vectors"]
+    assert tm["back_substitutions"] == tm_1["back_substitutions"]
+    for t in (tm, tm_1):
+        assert t["factorised_moduli"] == 3 and t["error_estimate"] < 1e-11, t["error_estimate"]
+    scale = np.abs(single[:, 1:]).max(axis=0)
+    assert np.max(np.abs(hist[:, 1:] - single[:, 1:]) / scale) < 1e-10
 
 
 @pytest.mark.fem

@@ -24,6 +24,7 @@ static row), with ``e`` the reference aligned by :func:`ridge.compare._align`; t
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import time
@@ -173,7 +174,10 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False,
         sets = [f"{k}={x!r}" if not isinstance(x, str) else f"{k}={x}" for k, x in zip(keys, vs)]
         cfg = parse_config(apply_overrides(base_raw, sets), str(base_file))
         levels.append((vs[0], cfg))
-    scratch = ROOT / "out" / "converge" / name
+    # the levels' run folders, one set per study output (two studies of the same name writing
+    # to different --out at once met in a shared folder, and the second one's lock refused it)
+    tag = hashlib.sha1(str(out.resolve()).encode()).hexdigest()[:10]
+    scratch = ROOT / "out" / "converge" / f"{name}-{tag}"
     runs, walls = [], []
     for i, (v, cfg) in enumerate(levels):
         t0 = time.perf_counter()

@@ -598,9 +598,9 @@ class FemModal:
     latter: 36 vectors, ~1.0 s CPU for the basis (factorisations 0.23 s, back-substitutions
     0.38 s, the bounds 0.12 s of it) before the batched bounds and projections, the reused
     analysis and the displacement-block products (:class:`ReducedBasis`); on today's modal
-    default mesh (22.7k DOFs) the same 3-pole, 36-vector basis (bound 7.9e−11, 65
-    back-substitutions, 12 projected vectors) takes 0.9–1.1 s, the whole run 1.3–1.5 s
-    (results/modal/bench.csv). The ``0⁺`` / relaxed states differ from their direct
+    default mesh (22.7k DOFs) the same 3-pole, 36-vector basis (bound 7.9e−11, 89
+    back-substitutions, 53 of them in 6 batched solves) takes 0.9–1.2 s, the whole run
+    1.4 s (results/modal/bench.csv). The ``0⁺`` / relaxed states differ from their direct
     solves by 2.7e−12 / 1.8e−10 (the relaxed state's floor: ``modal_rtol`` below ~2e−10
     always steps).
     """

@@ -68,6 +68,9 @@ SIZES = {
 #: (paper's 0⁺: −2.2e−5 / −3.8e−5 at 9.9k DOFs; the modal law's 22.7k DOFs would make a stepped
 #: growth 2.6x dearer, 8.9 s against 3.4 s CPU, measured, for an error the time step still
 #: sets, and issue 13's moving run ~2x over its 60 s)
+#: the elastocapillary zone's outer radius in ℓ where a law has no zone of its own (its ec_rate
+#: is then its rate, the zone changes nothing) — for an explicit ``[mesh] ec_rate`` there
+C_E = 3.0
 STEPPED = {3: {"a": 3.0, "c_l": 2.0, "c_t": 5.0, "tip_rate": 0.8, "rate": 0.4, "h_max": 1.0}}
 
 
@@ -105,7 +108,7 @@ def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf,
     return {"h_load": h_load, "h_min": h_load, "load_radius": min(load_radius, 0.5),
             "tip_radius": tip_radius, "tip_rate": c["tip_rate"], "rate": c["rate"],
             "h_max": h_max, "ec_rate": c.get("ec_rate", c["rate"]),
-            "ec_radius": min(max(c.get("c_e", 0.0) * ell, tip_radius), 0.5)}
+            "ec_radius": min(max(c.get("c_e", C_E) * ell, tip_radius), 0.5)}
 
 
 def stiffest_modulus(config) -> float:

@@ -128,7 +128,7 @@ def test_default_sizes_follow_the_physics(degree, m, G_max):
     assert math.isclose(o.tip_radius, min(max(ell / c["c_t"], c["c_l"] * m), 0.5))
     assert (o.rate, o.tip_rate, o.h_max) == (c["rate"], c["tip_rate"], c["h_max"])
     # the elastocapillary zone (P3): c_e ℓ, never inside the tip zone; P2 has none
-    assert math.isclose(o.ec_radius, min(max(c.get("c_e", 0.0) * ell, o.tip_radius), 0.5))
+    assert math.isclose(o.ec_radius, min(max(c.get("c_e", 3.0) * ell, o.tip_radius), 0.5))
     assert o.ec_rate == c.get("ec_rate", c["rate"])
     d = np.concatenate([[0.0], np.geomspace(1e-3 * m, 50.0, 4000)])
     h = np.array([o.size(x) for x in d])
@@ -188,6 +188,12 @@ def test_a_stepped_history_gets_the_stepped_law_and_a_modal_one_the_fine_law():
     assert modal.estimated_cells(50.0) > 1.5 * stepped.estimated_cells(50.0)
     explicit = for_config(parse_config({**fem, "mesh": {"rate": 0.3}}))
     assert explicit.rate == explicit.ec_rate == 0.3
+    # an explicit ec_rate on a stepped run (whose law has no zone) still gets its zone, to 3ℓ
+    zoned = for_config(parse_config({**fem, "time": {"method": "step"},
+                                     "mesh": {"ec_rate": 0.1}}))
+    ell = 1.0 / (2.0 * step_cfg.material.G0)
+    assert zoned.ec_rate == 0.1 and math.isclose(zoned.ec_radius, 3.0 * ell)
+    assert zoned.key(50.0)["ec_rate"] == 0.1
 
 
 @pytest.mark.parametrize("degree", [2, 3])

@@ -325,6 +325,14 @@ def _run_single(config: RunConfig, out: Path, progress: bool, resume: bool) -> d
         profiles.abandon()
         raise
     bar.close()
+    if mpi.size() > 1:
+        # every rank meets here before the finish: a rank that crashed in the loop never does,
+        # and its abort ends the others here with their .part files kept. Without it a history
+        # with no collective per step (the modal one) let rank 0 finish alone and commit a
+        # result the job then reported as failed (seen on Open MPI 5)
+        failed = mpi.comm().allreduce(0 if error is None else 1)
+        if failed and error is None:
+            error = SolverError("another MPI rank failed", step=len(rows))
 
     summary = {
         "status": "ok" if error is None else "failed",

@@ -55,6 +55,10 @@ def test_an_error_on_one_rank_ends_all_ranks(tmp_path):
     assert r.returncode != 0
     assert "injected fault on rank 1 at step 3" in r.stderr
     assert (tmp_path / "f" / "history.csv.part").exists()  # the finished steps are kept
+    # ... and nothing is committed: the default (modal) history has no collective per step,
+    # and rank 0 once finished alone and wrote summary.json for a job that failed (Open MPI 5)
+    assert not (tmp_path / "f" / "summary.json").exists()
+    assert not (tmp_path / "f" / "history.csv").exists()
 
 
 def test_a_crashed_parallel_run_resumes_on_any_number_of_ranks(tmp_path):

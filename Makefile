@@ -32,8 +32,8 @@ run: $(SETUP)
 	$(RIDGE) compare $(OUT)/growth/fourier $(OUT)/growth/fem $(OUT)/growth/bem --out $(OUT)/growth/compare
 
 ## make test: the fast suite (seconds each), including the mpirun -n 2 checks, on two pytest
-## workers (pytest-xdist, tests dealt one by one: from a fresh clone 574 s, against 669 s with
-## one file per worker, measured; `make test XDIST=` runs in one process, for an environment
+## workers (pytest-xdist, tests dealt one by one: from a fresh clone 194 s since the modal
+## default, 574 s before it; `make test XDIST=` runs in one process, for an environment
 ## without pytest-xdist)
 XDIST ?= -n 2 --dist load
 test: $(SETUP)

@@ -327,7 +327,9 @@ class FiniteStrainSolver:
         self.A = fpetsc.create_matrix(self._J)
         self.b = compat.create_vector(W)
         snes = PETSc.SNES().create(self.comm)
-        prefix = f"ridge_finite_{id(self)}_"
+        from .solver import options_prefix
+
+        prefix = options_prefix("finite")
         snes.setOptionsPrefix(prefix)
         snes.setType("newtonls")
         snes.setFunction(self._snes_residual, self.b)

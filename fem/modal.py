@@ -66,7 +66,7 @@ from ridge.solvers import SolverError
 
 from . import compat
 from .compat import petsc_vec
-from .solver import FemSolver, _FieldWriter
+from .solver import FemSolver, _FieldWriter, options_prefix
 
 __all__ = ["create", "refusal", "FemModal", "ReducedBasis", "Factorisation"]
 
@@ -103,7 +103,7 @@ class Factorisation:
             pc = ksp.getPC()
             pc.setType("cholesky" if sym else "lu")
             pc.setFactorSolverType("mumps")
-            prefix = f"ridge_modal_{id(self)}_{attempt}_"
+            prefix = f"{options_prefix('modal')}{attempt}_"
             ksp.setOptionsPrefix(prefix)
             opts = PETSc.Options()
             opts[f"{prefix}mat_mumps_icntl_14"] = workspace

@@ -70,6 +70,7 @@ snapshot times, through VTX/ADIOS2 (``.bp``) where dolfinx has ADIOS2, else ``VT
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import warnings
@@ -157,6 +158,17 @@ def checked_mesh(mesh_options, params, comm=None, degree: int = 2):
         for msg in mesh_warnings:
             warnings.warn(msg, stacklevel=3)
     return comm, mesh_warnings
+
+
+_PREFIXES = itertools.count()
+
+
+def options_prefix(kind: str) -> str:
+    """A PETSc options prefix no other solver object of this process has used:
+    ``ridge_<kind>_<n>_``. It was ``id()`` of the owner, which Python reuses once an object is
+    collected, so a new solver could read options a dead one left in the database (MUMPS
+    ordering, work space) where it set none of its own."""
+    return f"ridge_{kind}_{next(_PREFIXES)}_"
 
 
 class FemSolver:
@@ -303,7 +315,7 @@ class FemSolver:
         pc.setFactorSolverType("mumps")
         ksp.setOperators(self.A)
         # MUMPS controls reach the factor only through the options database
-        prefix = f"ridge_fem_{id(self)}_{self._workspace}_"
+        prefix = f"{options_prefix('fem')}{self._workspace}_"
         ksp.setOptionsPrefix(prefix)
         if self.options.mumps_ordering != "auto":
             orders = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}

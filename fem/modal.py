@@ -126,9 +126,20 @@ class Factorisation:
                                   f"(INFOG(1) = {info}, ICNTL(14) = {workspace})", 0, math.nan)
             workspace *= 2
         self.ksp = ksp
-        fem.info["factorisations"] += 1
-        fem.info["timings"]["factorise"] += time.perf_counter() - t0
-        self.cpu["factorise"] = self.cpu.get("factorise", 0.0) + time.process_time() - c0
+        self._account("factorise", t0, c0)
+
+    def _account(self, what: str, t0: float, c0: float, n: int = 1) -> None:
+        """Count ``n`` factorisations (``what = "factorise"``) or back-substitutions
+        (``"back_substitute"``) begun at wall ``t0`` / CPU ``c0``: the solver's counters and
+        timings, and the basis's CPU seconds."""
+        info = self.fem.info
+        if what == "factorise":
+            info["factorisations"] += n
+            info["timings"]["factorise"] += time.perf_counter() - t0
+        else:
+            info["solves"] += n
+            info["timings"]["solve"] += time.perf_counter() - t0
+        self.cpu[what] = self.cpu.get(what, 0.0) + time.process_time() - c0
 
     def refactor(self, mu: float) -> bool:
         """Factorise ``A(μ)`` at another modulus on this KSP: MUMPS reuses the analysis (the
@@ -151,9 +162,7 @@ class Factorisation:
         if not ok:
             self.destroy()
             return False
-        self.fem.info["factorisations"] += 1
-        self.fem.info["timings"]["factorise"] += time.perf_counter() - t0
-        self.cpu["factorise"] = self.cpu.get("factorise", 0.0) + time.process_time() - c0
+        self._account("factorise", t0, c0)
         return True
 
     def solve(self, rhs, out) -> None:
@@ -170,10 +179,7 @@ class Factorisation:
             raise SolverError(f"MUMPS solve at modulus {self.mu:g} failed (KSP reason "
                               f"{self.ksp.getConvergedReason()})", 0, math.nan)
         out.x.scatter_forward()
-        self.fem.info["solves"] += 1
-        self.fem.info["timings"]["solve"] += time.perf_counter() - t0
-        self.cpu["back_substitute"] = (self.cpu.get("back_substitute", 0.0)
-                                       + time.process_time() - c0)
+        self._account("back_substitute", t0, c0)
 
     def solve_many(self, rhs: list) -> list:
         """``A(μ)⁻¹ b`` for every PETSc vector ``b`` of ``rhs`` in one MUMPS solve with many
@@ -204,10 +210,7 @@ class Factorisation:
             out.append(v)
         B.destroy()
         X.destroy()
-        self.fem.info["solves"] += len(rhs)
-        self.fem.info["timings"]["solve"] += time.perf_counter() - t0
-        self.cpu["back_substitute"] = (self.cpu.get("back_substitute", 0.0)
-                                       + time.process_time() - c0)
+        self._account("back_substitute", t0, c0, len(rhs))
         return out
 
     def destroy(self) -> None:
@@ -271,7 +274,6 @@ class ReducedBasis:
         self._tmp = fem.F1.duplicate()
         self.first = {}                          # μ -> the direct solve there (a Function)
         self._pending: dict[int, list] = {}
-        self.marks: list[int] = []              # basis size after each committed group
         self._Kr = self._Sr = np.zeros((0, 0))
         self._fr = np.zeros(0)
         self._profiles: list[dict] = []
@@ -376,12 +378,10 @@ class ReducedBasis:
         right-hand sides ``(μK + S_t) q`` come from the stored ``K q``, ``S_t q``."""
         first = min(i for i, _ in flagged)
         new = {}
-        groups: dict[int, list[int]] = {}
+        groups: dict[float, tuple[Factorisation, list[int]]] = {}
         for i, factor in flagged:
-            groups.setdefault(id(factor), []).append(i)
-        factors = {id(f): f for _, f in flagged}
-        for key, idx in groups.items():
-            factor = factors[key]
+            groups.setdefault(factor.mu, (factor, []))[1].append(i)
+        for factor, idx in groups.values():
             rhs = []
             for i in idx:
                 r = self.KQ[i].copy()
@@ -462,11 +462,9 @@ class ReducedBasis:
         for k in sorted(self._pending):
             for v, factor, kv in self._pending[k]:
                 self._add(v, factor, kv, flagged)
-            self.marks.append(len(self.Q))
         self._pending = {}
         if flagged:                               # the group's projections, together
             self._project(flagged)
-            self.marks[-1] = len(self.Q)
 
     def error(self, mu: float, direct, modes, fr) -> float:
         """Relative error of the reduced solution at ``μ`` against the direct one: the larger of
@@ -505,12 +503,12 @@ class ReducedBasis:
         back-substitutions with each live factorisation made in one solve with many
         right-hand sides (:meth:`Factorisation.solve_many`)."""
         fem = self.fem
-        groups: dict[float, list[int]] = {}
+        groups: dict[float, tuple[Factorisation, list[int]]] = {}
         for i, mu in enumerate(mus):
-            groups.setdefault(max(m for m in self.factors if m <= mu), []).append(i)
+            factor = self.below(mu)
+            groups.setdefault(factor.mu, (factor, []))[1].append(i)
         out = np.empty(len(mus))
-        for pole, idx in groups.items():
-            factor = self.factors[pole]
+        for factor, idx in groups.values():
             res = []
             for i in idx:
                 r = fem.F1.duplicate()

@@ -15,8 +15,8 @@ The size law of :class:`meshes.options.MeshOptions`: uniform ``h_min = h_load = 
 ``d ≤ load_radius = c_l m``; grading at ``tip_rate`` up to ``tip_radius = ℓ/c_t`` (inside the
 Neumann cone, where ``u_y`` is linear in ``|x|`` plus the smoothed load and any degree-``k``
 element is near exact); for P3 a finer grading ``ec_rate`` across the elastocapillary
-transition up to ``ec_radius = c_e ℓ``; then the relative grading ``h ≈ rate · d`` (the field varies on the
-scale of ``d`` itself between ``m`` and ``H``: its error is then uniform per decade, the same
+transition up to ``ec_radius = c_e ℓ``; then the relative grading ``h ≈ rate · d`` (the field
+varies on the scale of ``d`` itself between ``m`` and ``H``: its error is then uniform per decade, the same
 at ``G = 1e−3`` and ``1e4``); capped at ``h_max``.
 
 The numbers per degree were chosen by ``scripts/bench_fem.py --defaults`` (the accuracy table
@@ -62,15 +62,15 @@ SIZES = {
     3: {"a": 3.0, "c_l": 2.0, "c_t": 20.0, "tip_rate": 0.8, "c_e": 3.0, "ec_rate": 0.16,
         "rate": 0.27, "h_max": 1.0},
 }
+#: the elastocapillary zone's outer radius in ℓ where a law has no zone of its own (its ec_rate
+#: is then its rate, the zone changes nothing) — for an explicit ``[mesh] ec_rate`` there
+C_E = 3.0
 #: ... and for a history marched in steps (``[time] method = "step"``, a moving line): the
 #: spatial error is balanced against the default grid's time error (3e−5 on the paper's growth,
 #: 1e−4 for issue 13's moving line), so P3 keeps the three-zone law it was verified with there
 #: (paper's 0⁺: −2.2e−5 / −3.8e−5 at 9.9k DOFs; the modal law's 22.7k DOFs would make a stepped
 #: growth 2.6x dearer, 8.9 s against 3.4 s CPU, measured, for an error the time step still
 #: sets, and issue 13's moving run ~2x over its 60 s)
-#: the elastocapillary zone's outer radius in ℓ where a law has no zone of its own (its ec_rate
-#: is then its rate, the zone changes nothing) — for an explicit ``[mesh] ec_rate`` there
-C_E = 3.0
 STEPPED = {3: {"a": 3.0, "c_l": 2.0, "c_t": 5.0, "tip_rate": 0.8, "rate": 0.4, "h_max": 1.0}}
 
 

@@ -11,9 +11,9 @@ Element size law (distance ``d`` to the contact point ``(0, 0)``; ``R_l = load_r
 capped at ``h_max`` (``R_t ≤ R_l``: no tip zone; ``R_e = ec_radius ≤ R_t``: no elastocapillary
 zone). The elastocapillary zone grades the transition around ``ℓ = γs/(2 G_max)``, where the
 slope turns from Neumann's cone to the logarithmic far field, finer than the far field
-(issue 17: the slope at ``x = 2ℓ`` needs ``h ≲ 0.16 d`` there). By default ``h_min = h_load``: uniform over
-the Gaussian load, then sizes growing geometrically, by a factor ``≈ 1 + rate`` from one
-element to the next, to the cap ``h_max`` in the bulk. Between ``R_l`` and ``R_t`` the field is
+(issue 17: the slope at ``x = 2ℓ`` needs ``h ≲ 0.16 d`` there). By default
+``h_min = h_load``: uniform over the Gaussian load, then sizes growing geometrically, by a
+factor ``≈ 1 + rate`` from one element to the next, to the cap ``h_max`` in the bulk. Between ``R_l`` and ``R_t`` the field is
 the Gaussian-smoothed Neumann cone and may be graded faster. A smaller explicit ``h_min``
 (Fig 4d's 1e−9) grades up to ``h_load`` inside the load zone instead of filling it.
 

@@ -97,10 +97,7 @@ def create_solver(config: RunConfig, x: np.ndarray, grid: TimeGrid | None,
             raise ConfigError(f"[time] method = \"modal\": for solver = "
                               f"{' or '.join(MODAL_SOLVERS)}; solver = {config.solver!r} has no "
                               "time steps to remove (its modes are in closed form already)")
-        check_applicable(config)
-        reason = importlib.import_module(MODAL_SOLVERS[config.solver]).refusal(config)
-        if reason:
-            raise ConfigError(reason)
+        check_applicable(config)   # the module's own refusal: its constructor, in one line
         module = importlib.import_module(MODAL_SOLVERS[config.solver])
     else:
         module = importlib.import_module(SOLVERS[config.solver])

@@ -185,8 +185,13 @@ def main(argv=None) -> int:
         mpi.abort_all(1)
         return 1
     except KeyboardInterrupt:
-        _say("ridge: interrupted; finished steps kept in history.csv.part, continue with --resume",
-             err=True)
+        out = getattr(args, "out", None)
+        if out is not None and any(Path(out).rglob("run.json")):
+            _say("ridge: interrupted; finished steps kept in history.csv.part, continue with "
+                 "--resume", err=True)
+        else:  # killed while the solver was set up (a modal basis, say): no run started yet
+            _say("ridge: interrupted before the run started (nothing kept); run it again, "
+                 "without --resume", err=True)
         mpi.abort_all(130)
         return 130
     except Exception as exc:  # an unexpected failure: under MPI end every rank, not just this one

@@ -96,3 +96,26 @@ def test_killed_run_resumes_to_the_uninterrupted_numbers(tmp_path, sig):
     assert 300 <= s["resumed_from_step"] <= kept
     for name in ("history.csv", "profiles.csv"):
         assert (cut / name).read_text() == (ref / name).read_text()
+
+
+def test_a_run_stopped_while_its_solver_is_set_up_says_nothing_was_kept(tmp_path, monkeypatch,
+                                                                         capsys):
+    """Ctrl-C/SIGTERM while the solver is built (the FEM modal basis takes most of a modal
+    run, before any step): exit 130 with a line that does not promise kept steps, nothing of a
+    run in the folder, and the same command again runs it whole. It used to say "finished steps
+    kept …, continue with --resume", and --resume then refused (no started run)."""
+    import ridge.driver as driver
+
+    def stopped(*a, **k):
+        raise KeyboardInterrupt("signal 15")
+
+    out = tmp_path / "o"
+    args = ["run", str(GROWTH), "--out", str(out), "--set", "solver=bem", "--quiet",
+            "--set", "time.t_end=0.1", "--set", "output.snapshots=[0.0, 0.1]"]
+    with monkeypatch.context() as m:
+        m.setattr(driver, "create_solver", stopped)
+        assert main(args) == 130
+    err = capsys.readouterr().err
+    assert "before the run started" in err and "--resume" in err and "kept in" not in err, err
+    assert not list(out.rglob("run.json"))
+    assert main(args) == 0 and (out / "summary.json").exists()

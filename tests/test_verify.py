@@ -474,28 +474,86 @@ def _case_toml(case: str, **sections) -> str:
     for name, table in sections.items():
         tables.setdefault(name, {}).update(table)
     return f'case = "{case}"\n' + "".join(
-        f"[{name}]\n" + "".join(f"{k} = {v}\n" for k, v in t.items()) for name, t in tables.items())
+        f"[{name}]\n" + "".join(f"{k} = {v}\n" for k, v in t.items() if v is not None)
+        for name, t in tables.items())
 
 
-@pytest.mark.parametrize("case_toml, words", [
-    (_case_toml("static", surface={"stiffness": "5.0", "stiffness_inside": "5.0"}),
-     "[surface] stiffness = 5"),
-    (_case_toml("static", geometry={"axisymmetric": "true"}, load={"drop_R": "2.0"}),
-     "[geometry] axisymmetric = true"),
-    (_case_toml("growth", material={"model": '"poroelastic"', "nu": "0.3", "D": "1.0"}),
-     "poroelastic"),
-    (_case_toml("driven", load={"friction": "1.0", "drive": "0.1"}), 'case = "driven"'),
-])
-def test_verify_refuses_in_one_line_the_cases_it_has_no_reference_for(tmp_path, capsys,
-                                                                       case_toml, words):
-    """This turn's new physics (issues 27-30) runs, but verify has no reference of it yet: it
-    refuses in one line, exit 2, rather than checking it against the paper's case."""
-    from ridge.cli import main
-
+def test_verify_refuses_a_driven_line_in_one_line(tmp_path, capsys):
+    """A driven line's path is the solution of its force balance stepped in time: our exact
+    solver's answer on the result's steps is a scheme's, not the case's, so verify refuses it
+    (one line, exit 2) rather than checking it against another case."""
     folder = tmp_path / "r"
     folder.mkdir()
-    (folder / "run.toml").write_text(case_toml)
+    (folder / "run.toml").write_text(_case_toml("driven", load={"friction": "1.0", "drive": "0.1"}))
     (folder / "history.csv").write_text("t,uy_max\n0.0,0.1\n")
     assert main(["verify", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and words in err, err
+    assert err.count("\n") == 0 and 'case = "driven"' in err, err
+
+
+#: the new physics the exact solver covers, each beside its neighbour: the same layer and load
+#: without it (what verify would have checked it against had it ignored the key)
+NEW_PHYSICS = {
+    # Λ = 1 on L = 50: the exact static displacement at the ends 1.5e-7 of the height (Λ = 5
+    # spreads it to 1.7e-5 > EXACT_END_LIMIT, and our FEM would be the reference)
+    "shuttleworth": ("static", {"surface": {"stiffness": "1.0", "stiffness_inside": "1.0"}}, {}),
+    "axisymmetric": ("static", {"geometry": {"axisymmetric": "true"}, "load": {"drop_R": "2.0"}},
+                     {"load": {"drop_R": "2.0"}}),
+    "poroelastic": ("growth", {"material": {"model": '"poroelastic"', "nu": "0.3", "D": "1.0"},
+                               "time": {"t_end": "0.2"}, "output": {"snapshots": "[0.0, 0.2]"}},
+                    {"time": {"t_end": "0.2"}, "output": {"snapshots": "[0.0, 0.2]"}}),
+}
+
+
+def _physics_run(tmp_path, name, solver, which):
+    case, physics, neighbour = NEW_PHYSICS[name]
+    sections = {k: dict(v) for k, v in (physics if which == "physics" else neighbour).items()}
+    if "poroelastic" in sections.get("material", {}).get("model", ""):
+        sections["material"]["G1"] = None   # not a poroelastic key
+    toml = _case_toml(case, **sections)
+    cfg = tmp_path / f"{name}-{which}-{solver}.toml"
+    cfg.write_text(f'solver = "{solver}"\n' + toml)
+    out = tmp_path / f"{name}-{which}-{solver}"
+    assert main(["run", str(cfg), "--out", str(out), "--set", "output.fields=false",
+                 "--quiet"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(NEW_PHYSICS))
+def test_verify_references_the_new_physics_by_the_exact_solution(tmp_path, name, capsys):
+    """A Shuttleworth stiffness, an axisymmetric drop and a poroelastic layer have exact
+    solutions, and verify computes exactly the declared one: our exact run of the case passes,
+    and the exact run of its neighbour (the same layer and load without the physics), declared
+    as the case, fails (exit 1): had verify ignored the key it would pass."""
+    own = _physics_run(tmp_path, name, "fourier", "physics")
+    assert main(["verify", str(own)]) == 0
+    assert "against exact" in capsys.readouterr().out
+    other = _physics_run(tmp_path, name, "fourier", "neighbour")
+    shutil.copy(own / "summary.json", other / "summary.json")   # the case it declares
+    assert main(["verify", str(other), "--quiet"]) == 1
+
+
+@pytest.mark.fem
+@pytest.mark.parametrize("name", ["shuttleworth", "axisymmetric"])
+def test_verify_passes_our_fem_on_the_new_physics(tmp_path, name, capsys):
+    """An independent code on the same case: our FEM's static ridge of a Shuttleworth surface
+    and of an axisymmetric drop passes against the exact solution with the format's default
+    tolerances: its largest difference is 5 % of the allowed (the profile's slope; measured, the
+    default mesh), so a sign or a factor wrong in either code's new term would fail it."""
+    fem = _physics_run(tmp_path, name, "fem", "physics")
+    assert main(["verify", str(fem), "--out", str(tmp_path / "v")]) == 0
+    assert "against exact" in capsys.readouterr().out
+
+
+def test_verify_refuses_unequal_tensions_where_there_is_no_fem_bem_pair(tmp_path, capsys):
+    """No exact solution (unequal tensions) and no BEM (axisymmetric): no pair bounds the FEM's
+    error, so verify refuses in one line naming both keys."""
+    folder = tmp_path / "r"
+    folder.mkdir()
+    (folder / "run.toml").write_text(
+        "format = 2\n" + _case_toml("static", geometry={"axisymmetric": "true"},
+                                     load={"drop_R": "2.0"}, surface={"gamma_inside": "0.8"}))
+    (folder / "history.csv").write_text("t,uy_max\ninf,0.1\n")
+    assert main(["verify", str(folder)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "gamma_inside = 0.8" in err and "axisymmetric" in err, err

@@ -329,31 +329,32 @@ def refuse_finite(data: "ResultData") -> None:
 
 def parseable(raw: dict, declared: Declared) -> dict:
     """The case dict as :func:`ridge.runner.config.parse_config` reads it: unequal solid
-    tensions parsed as our FEM runs them (no exact solution: the references are our FEM and
+    tensions or surface stiffnesses parsed as our FEM runs them (no exact solution: the references are our FEM and
     BEM, :func:`ridge.verification.verifier.verify`), the steady travelling ridge with the exact
     solver's option ``[fourier] steady = true`` (a case file has no solver sections)."""
     surface = raw.get("surface") if isinstance(raw.get("surface"), dict) else {}
-    inside = surface.get("gamma_inside", 1.0)
-    if isinstance(inside, (int, float)) and not isinstance(inside, bool) and inside != 1.0:
+
+    def number(key, default):
+        v = surface.get(key, default)
+        return v if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+    inside, stiff = number("gamma_inside", 1.0), number("stiffness", 0.0)
+    stiff_inside = number("stiffness_inside", 0.0)
+    if (inside is not None and inside != 1.0) or (stiff is not None and stiff_inside is not None
+                                                   and stiff_inside != stiff):
         raw = {**raw, "solver": "fem"}
     if declared.steady:
         raw = {**raw, "fourier": {"steady": True}}
     return raw
 
 
-def _not_yet_verified(config) -> str | None:
-    """The setting of a case that ``ridge verify`` cannot reference yet (this turn's new physics:
-    a Shuttleworth surface stiffness, an axisymmetric drop, a poroelastic layer, a driven line),
-    as ``[section] key = value``; None for a case it references."""
+def _unreferenced(config) -> str | None:
+    """The setting of a case that ``ridge verify`` cannot reference, as ``[section] key =
+    value``; None for a case it references. A driven line (``case = "driven"``) is the one (finite
+    strain is refused by :func:`refuse_finite`): its path solves the line's force balance
+    stepped in time, so a reference would be our scheme's answer on the result's steps."""
     from ridge.problem.parameters import Case
 
-    if config.tension.stiff:
-        key = "stiffness" if config.tension.stiffness != 0.0 else "stiffness_inside"
-        return f"[surface] {key} = {getattr(config.tension, key):g}"
-    if config.geometry.axisymmetric:
-        return "[geometry] axisymmetric = true"
-    if config.rheology.model == "poroelastic":
-        return '[material] model = "poroelastic"'
     if config.case is Case.DRIVEN:
         return 'case = "driven"'
     return None
@@ -418,10 +419,11 @@ def load_result(path: str | Path) -> ResultData:
         input_file(path / load_path, "moving line's path")   # in the folder, not a link
     raw = parseable(raw, declared)
     config = parse_config(raw, source=str(case_file))  # a relative file is the folder's
-    unverified = _not_yet_verified(config)
+    unverified = _unreferenced(config)
     if unverified:
-        raise ConfigError(f"{path}: {unverified}: ridge verify has no reference for it yet; "
-                          "compare runs of it with ridge compare")
+        raise ConfigError(f"{path}: {unverified}: ridge verify has no reference for it (the "
+                          "line's path is a time-stepping scheme's answer, not a solution); "
+                          "compare runs of it at two steps with ridge compare")
     if not static:
         config_t_end = config.time.t_end
     else:

@@ -17,10 +17,16 @@ docs/format.md). Otherwise the case has no exact solution and our FEM (and BEM, 
 references; the report says so, and each such reference's own error bound (``ridge/verification/gate/*.toml``,
 the gate's tolerances, set from each solver's measured error) is added to the tolerance.
 
-Unequal solid tensions (``[surface] gamma_inside ≠ 1``) have no Fourier solution: the
-references are our FEM and our BEM, each with its gate bound and, added to the allowed
-difference of every point, the pair's measured disagreement there (:func:`pair_disagreement`).
-Finite strain is refused in one line (:func:`ridge.verification.format.refuse_finite`).
+The exact solver covers every material (Zener, Prony, power law, poroelastic), both geometries
+(plane strain and the axisymmetric drop, whose profile ``x`` is the signed radius) and a
+uniform Shuttleworth surface stiffness, so each of these is checked against it. Unequal solid
+tensions or stiffnesses (``[surface] gamma_inside ≠ 1``, ``stiffness_inside ≠ stiffness``) have
+no Fourier solution: the references are our FEM and our BEM, each with its gate bound and,
+added to the allowed difference of every point, the pair's measured disagreement there
+(:func:`pair_disagreement`); where the BEM cannot carry the case (axisymmetric, poroelastic) no
+such pair exists and the case is refused in one line. Finite strain is refused in one line
+(:func:`ridge.verification.format.refuse_finite`), and so is a driven line (its path is our
+time-stepping scheme's answer, not the case's: :func:`ridge.verification.format.load_result`).
 
 A point passes when ``|value − reference| ≤ atol + rtol·scale`` (``ridge compare``'s rule;
 ``scale`` is ``|reference|`` in a history, the largest ``|reference|`` of the profile at that time
@@ -518,6 +524,31 @@ def _checks(data: ResultData, ref: Reference, rtol, per) -> list[Check]:
     return out
 
 
+def _varying_surface(config) -> str | None:
+    """The setting that makes the solid surface differ under the liquid (no Fourier solution:
+    ``[surface] gamma_inside ≠ 1`` or ``stiffness_inside ≠ stiffness``), None when uniform."""
+    t = config.tension
+    if not t.uniform:
+        return f"[surface] gamma_inside = {t.inside:g}"
+    if not t.stiff_uniform:
+        return f"[surface] stiffness_inside = {t.stiffness_inside:g} (stiffness = {t.stiffness:g})"
+    return None
+
+
+def _refuse_without_pair(data: ResultData, varying: str) -> None:
+    """One line, exit 2: a case without exact solution that our BEM cannot carry either, so
+    the FEM–BEM pair (the reference and its error bound) does not exist."""
+    config = data.run_config
+    why = ("[geometry] axisymmetric = true (the BEM has no ring kernels)"
+           if config.geometry.axisymmetric else
+           '[material] model = "poroelastic" (the BEM has no poroelastic kernels)'
+           if config.rheology.model == "poroelastic" else None)
+    if why:
+        raise ConfigError(f"{data.path}: {varying} with {why}: no exact solution and no FEM–BEM "
+                          "pair to bound the FEM's error; compare FEM refinements with "
+                          "ridge converge")
+
+
 def verify(result, rtol: float | None = None, tolerances: str | Path | None = None,
            with_: tuple[str, ...] | list[str] = (), out: str | Path | None = None) -> Report:
     """Check a result (a folder in the ridge result format, or a :class:`ridge.api.Result`)
@@ -540,18 +571,19 @@ def verify(result, rtol: float | None = None, tolerances: str | Path | None = No
     _, per = load_tolerances(tolerances, None, None)
     notes = list(data.notes)
     refs: list[Reference] = []
-    uniform = data.run_config.tension.uniform
+    varying = _varying_surface(data.run_config)
+    uniform = varying is None
     applies, ratio = exact_applies(data) if uniform else (False, math.nan)
     solvers = list(dict.fromkeys(with_))
     if applies:
         refs.append(exact_reference(data))
     elif not uniform:
-        # unequal solid tensions: no Fourier solution; the FEM and the BEM, each with its gate
-        # bound plus their measured disagreement on this very case (PAIR_NOTE)
+        # unequal solid tensions or stiffnesses: no Fourier solution; the FEM and the BEM, each
+        # with its gate bound plus their measured disagreement on this very case (PAIR_NOTE)
+        _refuse_without_pair(data, varying)
         solvers = list(dict.fromkeys([*solvers, "fem", "bem"]))
-        notes.append(f"no exact solution for this case ([surface] gamma_inside = "
-                     f"{data.run_config.tension.inside:g}: the solid tension varies along x); "
-                     "references: our FEM and BEM, " + PAIR_NOTE)
+        notes.append(f"no exact solution for this case ({varying}: the solid surface varies "
+                     "along x); references: our FEM and BEM, " + PAIR_NOTE)
     else:
         if not solvers:
             solvers = ["fem"]

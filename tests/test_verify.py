@@ -557,3 +557,22 @@ def test_verify_refuses_unequal_tensions_where_there_is_no_fem_bem_pair(tmp_path
     assert main(["verify", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "gamma_inside = 0.8" in err and "axisymmetric" in err, err
+
+
+@pytest.mark.fem
+def test_unequal_stiffnesses_are_verified_against_our_fem_bem_pair(tmp_path, capsys):
+    """No exact solution (a Shuttleworth stiffness on the dry side only): the references are
+    our FEM and BEM with their disagreement added. Our FEM's run passes; the exact run with the
+    stiffness on both sides, declared as this case, fails (the wetted side's Λ is read)."""
+    sections = {"surface": {"stiffness": "1.0", "stiffness_inside": "0.0"}}
+    cfg = tmp_path / "fem.toml"
+    cfg.write_text('solver = "fem"\n' + _case_toml("static", **sections))
+    fem = tmp_path / "fem"
+    assert main(["run", str(cfg), "--out", str(fem), "--set", "output.fields=false",
+                 "--quiet"]) == 0
+    assert main(["verify", str(fem)]) == 0
+    out = capsys.readouterr().out
+    assert "against ridge FEM, ridge BEM: PASS" in out and "stiffness_inside = 0" in out, out
+    both = _physics_run(tmp_path, "shuttleworth", "fourier", "physics")   # Λ = 1 on both sides
+    shutil.copy(fem / "summary.json", both / "summary.json")
+    assert main(["verify", str(both), "--quiet"]) == 1

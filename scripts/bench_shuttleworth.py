@@ -15,8 +15,9 @@
    carries the surface's tension), and FEM against BEM (the same finite layer: where ``Λ``
    spreads a tangential load beyond ``L/2`` the clamped ends move both away from the
    infinite layer).
-   ``long`` (``--only long``): the BEM at ``L = 200, 800`` against the exact solution for the
-   ``Λ`` where the ends matter at ``L = 50``: the finite length, not the discretisation.
+   ``long`` (``--only long``): the BEM at ``L = 200, 800`` and the FEM at ``L = 200`` (its
+   default mesh, ``h_max = 0.25`` and ``0.1``) against the exact solution for the ``Λ`` where
+   the ends matter at ``L = 50``: the finite length, not the discretisation.
 2. ``growth``: ``Λ = 0, 5, 1e6``, growth to ``t = 1``: BEM stepped against the exact 2×2
    recursion on the same grid, BEM and FEM modal (default mesh and ``h_max = 0.1``) against
    the Talbot history; the worst step
@@ -110,7 +111,16 @@ def linear(results):
     _table("linear_static.csv", rows)
 
 
+#: the FEM's meshes on the long layers: its default (made for 1e-4, ridge.meshes.defaults) and
+#: the two far-field sizes that resolve a stiff surface's spread ``sqrt(Λ H/G)``
+LONG_FEM = {"fem": {}, "fem_hmax0.25": {"mesh": {"h_max": 0.25}},
+            "fem_hmax0.1": {"mesh": {"h_max": 0.1}}}
+
+
 def long_layer(results):
+    """Λ = 5 … 100 spreads the tangential load over ``sqrt(Λ H/G)`` = 7 … 30 > L/2 = 25: both
+    solvers on longer layers (the FEM on 200 only: at 800 its mesh is 4x the cost for nothing
+    the BEM's 800 does not already show)."""
     rows = []
     for lam in (5.0, 10.0, 100.0):
         ex, _ = static_profile("fourier", lam)
@@ -118,6 +128,9 @@ def long_layer(results):
             be, tb = static_profile("bem", lam, geometry={"L": L})
             row = {"Lambda": lam, "L": L, **{f"bem_{k}": v for k, v in rel(be, ex).items()},
                    "bem_s": tb}
+            for name, extra in (LONG_FEM.items() if L <= 200.0 else ()):
+                fe, tf = static_profile("fem", lam, geometry={"L": L}, **extra)
+                row.update({f"{name}_{k}": v for k, v in rel(fe, ex).items()}, **{f"{name}_s": tf})
             rows.append(row)
             print("long", {k: f"{v:.3g}" for k, v in row.items()}, flush=True)
     results["long_layer"] = rows

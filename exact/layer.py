@@ -215,8 +215,12 @@ class ModalResponse:
         return out
 
     def _compliance_response(self, t, chunk: int):
-        """``u_y`` and ``u_x`` step responses of a material's own ``C(k, s)`` (Talbot)."""
-        from .talbot import talbot_nodes
+        """``u_y`` and ``u_x`` step responses of a material's own ``C(k, s)``: one hyperbolic
+        contour per window of times ``[t0, 10 t0]`` (:func:`ridge.exact.talbot.hyperbola_nodes`
+        with ``4/3`` of ``talbot_nodes``, 32 evaluations of ``C`` a window: the 487 times of
+        ``configs/poroelastic_growth.toml``, six windows, cost 192, where Talbot's contour per
+        time cost 5844)."""
+        from .talbot import hyperbola_nodes, window_nodes, windows
 
         out = np.empty((len(self.k), len(t)))
         out_x = np.empty_like(out)
@@ -224,14 +228,13 @@ class ModalResponse:
             arr[:, t == 0] = a0[:, None]
             arr[:, np.isinf(t)] = ainf[:, None]
         idx = np.flatnonzero((t > 0) & np.isfinite(t))
-        k2 = (self.k ** 2)[:, None, None]
-        for lo in range(0, len(idx), chunk):
-            sel = idx[lo:lo + chunk]
-            s, w = talbot_nodes(t[sel], self.talbot_nodes)
-            Cy, Cx = self.compliance(self.k, s)
-            g = w[None] / (s[None] * (1.0 + k2 * Cy))
-            out[:, sel] = np.real(np.sum(g * Cy, axis=-1))
-            out_x[:, sel] = np.real(np.sum(g * Cx, axis=-1))
+        k2 = (self.k ** 2)[:, None]
+        for sel in (idx[w] for w in windows(t[idx])):
+            s, w = hyperbola_nodes(t[sel], window_nodes(self.talbot_nodes))   # (N,), (n_t, N)
+            Cy, Cx = self.compliance(self.k, s)                                # (n_k, N)
+            g = 1.0 / (s[None] * (1.0 + k2 * Cy))
+            out[:, sel] = np.real((g * Cy) @ w.T)
+            out_x[:, sel] = np.real((g * Cx) @ w.T)
         self._x_cache = (t.copy(), out_x)
         return out
 

@@ -165,7 +165,8 @@ def _diffusive(sign: int, k, n, d, z, G, M):
 
 UX, UY, SXY, SYY, P, DP = range(6)
 #: from this k on (H = 1) the layer is a half-space to round-off: the base couples to the top
-#: through e^{−2k} and e^{−2 Re n}; on Weideman's contour (arg s ≤ 148°) Re n ≥ k/2, so
+#: through e^{−2k} and e^{−2 Re n}; on the inversion's contours (arg s < 150°: Talbot's 148°,
+#: the windowed hyperbola's 149.6°, ridge.exact.talbot) Re n ≥ k/2, so
 #: e^{−k} < 1e−17 at k = 40 (tests/test_poroelastic.py)
 HALF_SPACE_K = 40.0
 
@@ -305,7 +306,7 @@ class Poroelastic:
         axis; ``s = 0`` allowed): arrays of shape ``(n_k, *s.shape)``. Modes with
         ``k ≥ HALF_SPACE_K`` take the half-space closed form (:meth:`half_space_compliance`):
         there the base couples to the top through ``e^{−2 min(k, Re n)} < 1e−17`` for every
-        ``s`` with ``arg s ≤ 148°`` (Talbot's nodes; ``Re n ≥ k/2`` there)."""
+        ``s`` with ``arg s ≤ 150°`` (the inversion's nodes; ``Re n ≥ k/2`` there)."""
         k = np.asarray(k, dtype=float)
         s = np.asarray(s, dtype=complex)
         deep = k >= HALF_SPACE_K

@@ -411,7 +411,7 @@ def write_report(res: dict) -> None:
     ss, en = res.get("stick_slip_reduced", {}), res.get("fem_energy_fine", {})
     ends = res.get("ends", {})
     lines = [
-        "# A moving contact line: results (issue 13)",
+        "# A moving contact line: results (docs/theory/moving.md)",
         "",
         "Written by `scripts/bench_moving.py` (numbers in `bench.json`; timings on a 2-core "
         "machine shared with other jobs). Zener `G = 0.3, G1 = 30, γ = 0.2`.",

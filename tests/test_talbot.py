@@ -40,19 +40,13 @@ def _hyperbola(F, t):
     return out
 
 
+@pytest.mark.parametrize("contour", ["talbot per time", "windowed hyperbola"])
 @pytest.mark.parametrize("name", sorted(PAIRS))
-def test_talbot_per_time_against_closed_forms(name):
+def test_both_contours_against_closed_forms(name, contour):
     F, f = PAIRS[name]
     exact = f(TIMES)
-    err = np.abs(invert(F, TIMES) - exact) / np.max(np.abs(exact))
-    assert err.max() < 1e-13, err.max()
-
-
-@pytest.mark.parametrize("name", sorted(PAIRS))
-def test_the_windowed_hyperbola_against_closed_forms(name):
-    F, f = PAIRS[name]
-    exact = f(TIMES)
-    err = np.abs(_hyperbola(F, TIMES) - exact) / np.max(np.abs(exact))
+    inverse = invert(F, TIMES) if contour == "talbot per time" else _hyperbola(F, TIMES)
+    err = np.abs(inverse - exact) / np.max(np.abs(exact))
     assert err.max() < 1e-13, err.max()
 
 

@@ -169,12 +169,27 @@ class FourierSolver:
             times = np.array([math.inf])
         else:
             times = self.grid.times
-        f = self.layer.fields(case, times, self.x, self.grid)
+        # growth: t = ∞ in the same call (the quadrature weights, most of its cost, set up once),
+        # for the driver's late-time rate (relaxed()); the recursion has no t = ∞ on its grid
+        beside = (case is Case.GROWTH and self.config.section("fourier").time != "recursion"
+                  and not np.isinf(times[-1]))
+        f = self.layer.fields(case, np.append(times, math.inf) if beside else times, self.x,
+                              self.grid)
+        if beside:
+            self._relaxed = Profile(self.x, f["ux"][-1], f["uy"][-1], f["slope"][-1],
+                                    f["dux"][-1])
         self.info["solve_seconds"] = _time.perf_counter() - t0
         for i, t in enumerate(times):
             if i < first:
                 continue
             yield float(t), Profile(self.x, f["ux"][i], f["uy"][i], f["slope"][i], f["dux"][i])
+
+    def relaxed(self) -> Profile | None:
+        """The relaxed (``t → ∞``) profile of a growth run, computed beside its history (the
+        hook of ``ridge.runner.driver._rescaled``, which otherwise sets up a second solver:
+        0.48 s of the axisymmetric drop's 1.5 s run); ``None`` before :meth:`run` or for the
+        recursion."""
+        return getattr(self, "_relaxed", None)
 
 
 def create(config: RunConfig, x: np.ndarray, grid: TimeGrid | None, fields_dir=None) -> FourierSolver:

@@ -28,7 +28,7 @@ STUDIES = ("axisymmetric", "bench", "bench_bem", "dask", "driven", "drops", "fin
 
 #: files not yet remade by today's code (issue 23 lists them): each must lack its provenance;
 #: one remade leaves this list (a ratchet: the list only shrinks, a new study cannot join it)
-PENDING = frozenset(['bench/scale.json', 'moving/bench.json'])
+PENDING = frozenset(['bench/scale.json'])
 
 
 def study_files():

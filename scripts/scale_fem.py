@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """FEM at scale: a refined mesh of at least 1e6 DOFs, ``mpirun -n 1`` against ``-n 2``.
 
-    .venv/bin/python scripts/scale_fem.py [--h-max 0.02] [--steps 12]
+    .venv/bin/python scripts/scale_fem.py [--h-max 0.02] [--steps 12] [--out results/bench]
 
 Solves the paper's growth case for its first ``--steps`` steps (the ``0⁺`` jump plus one block)
 on a mesh refined everywhere, once serially and once on two ranks, checks the two histories
@@ -32,6 +32,10 @@ ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIR
            OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
 
 
+class RunFailed(RuntimeError):
+    """A ``ridge run`` of the study exited non-zero: its own one-line error."""
+
+
 def run(n: int, out: Path, sets: list[str]) -> tuple[float, dict]:
     ridge = str(Path(sys.executable).parent / "ridge")
     cmd = [ridge, "run", str(ROOT / "configs" / "growth.toml"), "--out", str(out), "--force",
@@ -39,8 +43,11 @@ def run(n: int, out: Path, sets: list[str]) -> tuple[float, dict]:
     if n > 1:
         cmd = [shutil.which("mpirun") or "mpirun", "-n", str(n), *cmd]
     t0 = time.perf_counter()
-    subprocess.run(cmd, env=ENV, check=True)
+    p = subprocess.run(cmd, env=ENV, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    if p.returncode:
+        last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise RunFailed(f"mpirun -n {n}: ridge run exited {p.returncode}: {last}")
     return wall, json.loads((out / "summary.json").read_text())
 
 
@@ -54,27 +61,37 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--h-max", type=float, default=0.02)
     ap.add_argument("--steps", type=int, default=12)
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench"),
+                    help="folder of scale.json (its runs go to OUT/scale-runs, removed after)")
     args = ap.parse_args(argv)
     dt_first = 1e-5
     t_end = dt_first * (args.steps - 1)
-    # time.method = "step": the per-step cost under MPI is the stepping method's (auto: modal)
+    # time.method = "step": the per-step cost under MPI is the stepping method's (auto: modal);
+    # mesh.max_cells: the run's guard against an accidental huge mesh (1e5 cells) is this
+    # study's point (2.9e5 cells at h_max = 0.02)
     sets = ['time.method="step"', "solver=fem", f"mesh.h_max={args.h_max}", "mesh.rate=0.05",
-            f"time.t_end={t_end}", "time.steps_per_block=32", "output.snapshots=[0.0]",
-            "output.fields=false"]
-    scratch = ROOT / "out" / "scale"
-    # build (and cache) the mesh once, outside the timings
-    run(1, scratch / "warm", sets[:-4] + ["case=static", "output.fields=false"])
-    result = {"h_max": args.h_max, "steps": args.steps}
-    for n in (1, 2):
-        wall, summary = run(n, scratch / f"np{n}", sets)
-        info = summary["solver_info"]
-        result[f"np{n}"] = {"wall_s": wall, "dofs": info.get("dofs"), "cells": info.get("cells"),
-                            "timings": info.get("timings")}
-        print(f"scale: mpirun -n {n}: {wall:.1f} s, {info.get('dofs')} DOFs", flush=True)
-    a, b = history(scratch / "np1"), history(scratch / "np2")
+            "mesh.max_cells=2000000", f"time.t_end={t_end}", "time.steps_per_block=32",
+            "output.snapshots=[0.0]", "output.fields=false"]
+    dest = Path(args.out)
+    scratch = dest / "scale-runs"
+    try:
+        # build (and cache) the mesh once, outside the timings
+        run(1, scratch / "warm", sets[:-4] + ["case=static", "output.fields=false"])
+        result = {"h_max": args.h_max, "steps": args.steps}
+        for n in (1, 2):
+            wall, summary = run(n, scratch / f"np{n}", sets)
+            info = summary["solver_info"]
+            result[f"np{n}"] = {"wall_s": wall, "dofs": info.get("dofs"),
+                                "cells": info.get("cells"), "timings": info.get("timings")}
+            print(f"scale: mpirun -n {n}: {wall:.1f} s, {info.get('dofs')} DOFs", flush=True)
+        a, b = history(scratch / "np1"), history(scratch / "np2")
+    except RunFailed as exc:
+        print(f"scale_fem: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
     result["max_rel_difference_np1_np2"] = float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-30)))
     result["speedup"] = result["np1"]["wall_s"] / result["np2"]["wall_s"]
-    dest = ROOT / "results" / "bench"
     dest.mkdir(parents=True, exist_ok=True)
     write_study_json(dest / "scale.json", result)
     print(json.dumps(result, indent=1))

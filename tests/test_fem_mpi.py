@@ -94,3 +94,22 @@ def test_two_identical_parallel_runs_agree_to_the_stated_bound(tmp_path):
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
     _main(sys.argv[1], sys.argv[2:])
+
+
+@pytest.mark.mpi
+@pytest.mark.fem
+def test_the_scale_study_runs_and_its_ranks_agree(tmp_path):
+    """``scripts/scale_fem.py`` (results/bench/scale.json) at a small size: it runs (its
+    default mesh once tripped the runs' ``max_cells`` guard, unnoticed while the result was
+    pending), writes its JSON there and nothing else, and the two ranks' histories agree to the
+    direct solver's round-off (1e-9 relative: MUMPS serial and distributed, measured ~1e-12)."""
+    import json
+
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "scale_fem.py"), "--h-max", "0.5",
+                        "--steps", "3", "--out", str(tmp_path)], capture_output=True, text=True,
+                       env=dict(os.environ, OMP_NUM_THREADS="1"))
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["scale.json"]
+    result = json.loads((tmp_path / "scale.json").read_text())
+    assert result["np1"]["dofs"] == result["np2"]["dofs"] > 0
+    assert result["max_rel_difference_np1_np2"] < 1e-9, result["max_rel_difference_np1_np2"]

@@ -47,6 +47,8 @@ def run(n: int, out: Path, sets: list[str]) -> tuple[float, dict]:
     wall = time.perf_counter() - t0
     if p.returncode:
         last = (p.stderr.strip().splitlines() or ["(no message)"])[-1]
+        if p.returncode < 0:
+            last = f"killed by signal {-p.returncode} (9: the kernel's out-of-memory killer?)"
         raise RunFailed(f"mpirun -n {n}: ridge run exited {p.returncode}: {last}")
     return wall, json.loads((out / "summary.json").read_text())
 
@@ -68,9 +70,10 @@ def main(argv=None) -> int:
     t_end = dt_first * (args.steps - 1)
     # time.method = "step": the per-step cost under MPI is the stepping method's (auto: modal);
     # mesh.max_cells: the run's guard against an accidental huge mesh (1e5 cells) is this
-    # study's point (2.9e5 cells at h_max = 0.02)
-    sets = ['time.method="step"', "solver=fem", f"mesh.h_max={args.h_max}", "mesh.rate=0.05",
-            "mesh.max_cells=2000000", f"time.t_end={t_end}", "time.steps_per_block=32",
+    # study's point (3.4e5 cells at h_max = 0.02); fem.degree = 2: 1.5e6 DOFs (P3, the default
+    # degree, gives 3.4e6 there, and its MUMPS factorisation took 24 GB on one rank: killed)
+    sets = ['time.method="step"', "solver=fem", "fem.degree=2", f"mesh.h_max={args.h_max}",
+            "mesh.rate=0.05", "mesh.max_cells=2000000", f"time.t_end={t_end}", "time.steps_per_block=32",
             "output.snapshots=[0.0]", "output.fields=false"]
     dest = Path(args.out)
     scratch = dest / "scale-runs"

@@ -78,8 +78,10 @@ def main(argv=None) -> int:
     dest = Path(args.out)
     scratch = dest / "scale-runs"
     try:
-        # build (and cache) the mesh once, outside the timings
-        run(1, scratch / "warm", sets[:-4] + ["case=static", "output.fields=false"])
+        # build (and cache) the mesh once, outside the timings: the same stepped growth for
+        # one step (a static run would mesh by the modal/static size law, another mesh, and
+        # -n 1 would pay gmsh: 14 s of its 82 s, measured)
+        run(1, scratch / "warm", sets + [f"time.t_end={dt_first}"])
         result = {"h_max": args.h_max, "steps": args.steps}
         for n in (1, 2):
             wall, summary = run(n, scratch / f"np{n}", sets)

@@ -26,20 +26,8 @@ STUDIES = ("axisymmetric", "bench", "bench_bem", "dask", "driven", "drops", "fin
            "moving", "poroelastic", "rheology", "shuttleworth", "suite", "verify")
 
 
-#: files not yet remade by today's code (issue 23 lists them): each must lack its provenance;
-#: one remade leaves this list (a ratchet: the list only shrinks, a new study cannot join it)
-PENDING = frozenset(['bench/scale.json'])
-
-
 def study_files():
-    return sorted(p for s in STUDIES for p in (ROOT / "results" / s).glob("*.json")
-                  if f"{s}/{p.name}" not in PENDING)
-
-
-def test_the_pending_results_are_still_pending():
-    for name in sorted(PENDING):
-        data = json.loads((ROOT / "results" / name).read_text())
-        assert "provenance" not in data, f"results/{name} has been remade: take it off PENDING"
+    return sorted(p for s in STUDIES for p in (ROOT / "results" / s).glob("*.json"))
 
 
 def _git(*args) -> subprocess.CompletedProcess:
@@ -52,7 +40,7 @@ def _in_git_checkout() -> bool:
 
 
 def test_every_study_folder_has_results():
-    assert {p.parent.name for p in study_files()} | {n.split("/")[0] for n in PENDING} == set(STUDIES)
+    assert {p.parent.name for p in study_files()} == set(STUDIES)
     on_disk = {p.name for p in (ROOT / "results").iterdir() if p.is_dir()}
     assert on_disk - set(STUDIES) == {"paper", "convergence", "render"}, on_disk - set(STUDIES)
 

@@ -22,7 +22,8 @@
    recursion on the same grid, BEM and FEM modal (default mesh and ``h_max = 0.1``) against
    the Talbot history; the worst step
    of ``uy_max``, ``slope_at_0.01``, ``slope_at_1`` (each relative to its column's largest
-   value).
+   value). ``bem_steps``: at ``Λ = 1e6``, where the BEM steps, its history against the
+   time-exact one at 32, 64, 128 steps a block (``bem_steps.csv``).
 3. ``exact``: the exact solution's self-convergence: the default Filon rule and Talbot nodes
    against a rule with twice the panels per decade, 16 nodes per panel, cutoff 20, k_first
    1e−3, and 40 Talbot nodes (static and growth, ``Λ = 0, 5, 1e6``).
@@ -161,6 +162,27 @@ def growth(results):
             print("growth", row, flush=True)
     results["growth"] = rows
     _table("growth.csv", rows)
+
+
+def bem_steps(results):
+    """Λ = 1e6: the BEM's modal decomposition fails its residual check and the run steps; its
+    history against the time-exact (Talbot) one as the step shrinks (``steps_per_block`` 32,
+    64, 128: the default grid's time error is 2.5e-5, second order)."""
+    rows = []
+    lam, cols = 1e6, ("uy_max", "slope_at_0.01", "slope_at_1")
+    base = {"case": "growth", "output": {"fields": False}, **surface(lam)}
+    for spb in (32, 64, 128):
+        t = {"t_end": 1.0, "method": "step", "steps_per_block": spb}
+        b = ridge.run({**base, "solver": "bem", "time": t}).history
+        ex = ridge.run({**base, "solver": "fourier", "fourier": {"time": "talbot"},
+                        "time": t}).history
+        row = {"Lambda": lam, "steps_per_block": spb, "steps": len(b["t"]) - 1}
+        for c in cols:
+            row[c] = float(np.abs(b[c] - ex[c]).max() / np.abs(ex[c]).max())
+        rows.append(row)
+        print("bem_steps", row, flush=True)
+    results["bem_steps"] = rows
+    _table("bem_steps.csv", rows)
 
 
 def exact_convergence(results):
@@ -350,7 +372,8 @@ def _table(name, rows):
     table.close()
 
 
-PARTS = {"linear": linear, "long": long_layer, "growth": growth, "exact": exact_convergence, "cost": cost,
+PARTS = {"linear": linear, "long": long_layer, "growth": growth, "bem_steps": bem_steps,
+         "exact": exact_convergence, "cost": cost,
          "finite": finite, "neumann": neumann, "experiment": experiment}
 
 

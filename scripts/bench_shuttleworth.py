@@ -27,8 +27,9 @@
 3. ``exact``: the exact solution's self-convergence: the default Filon rule and Talbot nodes
    against a rule with twice the panels per decade, 16 nodes per panel, cutoff 20, k_first
    1e−3, and 40 Talbot nodes (static and growth, ``Λ = 0, 5, 1e6``).
-4. ``cost``: CPU time of ``ridge.run`` (in process, ``time.process_time``, median of 5 after a
-   warm-up run, fields off; wall time on this shared machine swings by 2x) with
+4. ``cost``: CPU time of ``ridge.run`` (in process, ``time.process_time``, the least of 9
+   after a warm-up run, Λ = 0 and 5 alternating, fields off; wall time on this shared machine
+   swings by 2x) with
    ``Λ = 0`` and ``Λ = 5``, static and growth (``t_end = 6``), each solver.
 5. ``finite``: finite strain → linear as ``γ → 0`` with ``Λ = 5`` (test mesh: ``G = 1,
    m = 1e−2``): ``(u_f − u_l)/u_l`` at the tip, its observed order.
@@ -49,7 +50,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -215,16 +215,19 @@ def cost(results):
     rows = []
     for solver in ("fourier", "bem", "fem"):
         for case in ("static", "growth"):
-            wall = {}
-            for lam in (0.0, 5.0):
-                raw = {"case": case, "solver": solver, "output": {"fields": False}, **surface(lam)}
+            # Λ = 0 and Λ = 5 alternating (the machine's speed drifts by ±20 % between runs),
+            # the least CPU of 9 each (noise only adds time)
+            raws = {lam: {"case": case, "solver": solver, "output": {"fields": False},
+                          **surface(lam)} for lam in (0.0, 5.0)}
+            for raw in raws.values():
                 ridge.run(raw)  # warm (forms, caches)
-                ts = []
-                for _ in range(5):
+            ts = {lam: [] for lam in raws}
+            for _ in range(9):
+                for lam, raw in raws.items():
                     t0 = time.process_time()
                     ridge.run(raw)
-                    ts.append(time.process_time() - t0)
-                wall[lam] = statistics.median(ts)
+                    ts[lam].append(time.process_time() - t0)
+            wall = {lam: min(v) for lam, v in ts.items()}
             row = {"solver": solver, "case": case, "cpu_s_Lambda0": wall[0.0],
                    "cpu_s_Lambda5": wall[5.0], "ratio": wall[5.0] / wall[0.0]}
             rows.append(row)

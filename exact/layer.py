@@ -201,7 +201,7 @@ class ModalResponse:
 
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self.compliance is not None:
-            return self._compliance_response(t, chunk)
+            return self._compliance_response(t)
         out = np.empty((len(self.k), len(t)))
         out[:, t == 0] = self.A0[:, None]
         out[:, np.isinf(t)] = self.Ainf[:, None]
@@ -214,7 +214,7 @@ class ModalResponse:
             out[:, sel] = np.real(np.sum(w[None] / (s[None] * (c * mu + k2)), axis=-1))
         return out
 
-    def _compliance_response(self, t, chunk: int):
+    def _compliance_response(self, t):
         """``u_y`` and ``u_x`` step responses of a material's own ``C(k, s)``: one hyperbolic
         contour per window of times ``[t0, 10 t0]`` (:func:`ridge.exact.talbot.hyperbola_nodes`
         with ``4/3`` of ``talbot_nodes``, 32 evaluations of ``C`` a window: the 487 times of

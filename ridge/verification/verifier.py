@@ -406,15 +406,19 @@ _RUNS: dict = {}
 RUNS_KEPT = 8
 
 
+def _case_raw(data: ResultData) -> dict:
+    """The result's case as config sections (no solver, no output)."""
+    return {k: v for k, v in data.config.items() if k in ("case", "material", "load", "geometry",
+                                                          "surface", "time")}
+
+
 def solver_reference(data: ResultData, solver: str, workdir: Path | None = None) -> Reference:
     """Our ``solver`` on the result's case (its probes and snapshot times, profiles sampled at
     160 points per decade), aligned onto the result's times and points."""
     from ridge.runner.config import parse_config
     from ridge.runner.driver import run_single
 
-    raw = {k: v for k, v in data.config.items() if k in ("case", "material", "load", "geometry",
-                                                          "surface", "time")}
-    raw["solver"] = solver
+    raw = {**_case_raw(data), "solver": solver}
     snaps = sorted(data.profiles) if data.case != "static" else []
     raw["output"] = {"probes": list(data.probes), "snapshots": snaps, "fields": False,
                      "points_per_decade": 160, "checkpoint_every": 0}
@@ -536,17 +540,17 @@ def _varying_surface(config) -> str | None:
 
 
 def _refuse_without_pair(data: ResultData, varying: str) -> None:
-    """One line, exit 2: a case without exact solution that our BEM cannot carry either, so
-    the FEM–BEM pair (the reference and its error bound) does not exist."""
-    config = data.run_config
-    why = ("[geometry] axisymmetric = true (the BEM has no ring kernels)"
-           if config.geometry.axisymmetric else
-           '[material] model = "poroelastic" (the BEM has no poroelastic kernels)'
-           if config.rheology.model == "poroelastic" else None)
-    if why:
-        raise ConfigError(f"{data.path}: {varying} with {why}: no exact solution and no FEM–BEM "
-                          "pair to bound the FEM's error; compare FEM refinements with "
-                          "ridge converge")
+    """One line, exit 2: a case without exact solution that our BEM refuses too (its own
+    reason, from its config checks: axisymmetric, poroelastic), so the FEM–BEM pair (the
+    reference and its error bound) does not exist."""
+    from ridge.runner.config import parse_config
+
+    try:
+        parse_config({**_case_raw(data), "solver": "bem"})
+    except ConfigError as exc:
+        raise ConfigError(f"{data.path}: {varying}: no exact solution and no FEM–BEM pair to "
+                          f"bound the FEM's error (the BEM: {exc}); compare FEM refinements "
+                          "with ridge converge") from None
 
 
 def verify(result, rtol: float | None = None, tolerances: str | Path | None = None,

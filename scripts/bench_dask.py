@@ -15,7 +15,8 @@ serial and parallel alternating ``--repeats`` times (a shared machine's load dri
 Reported: the wall times, the speed-up of the medians (issue 31's target: >= 1.7x on 2
 workers on this 2-core machine), whether every ``history.csv`` is byte-identical between the
 two, the resident memory of each worker process after each of its runs (one more parallel
-sweep through :class:`ridge.runner.executor.Executor`, which returns it; flat would mean the
+sweep through :class:`ridge.runner.executor.Executor`, which returns it after the worker
+gave the run's freed memory back, :func:`ridge.runner.executor.release_heap`: flat means the
 FEM frees what it allocates) and the load average before and after (``os.getloadavg``).
 
 The fixed cost of a process cluster (about 2 s here: importing ``distributed``, starting the

@@ -283,3 +283,30 @@ def test_a_cluster_without_workers_ends_the_study_in_one_line(tmp_path, monkeypa
                    "unfinished; the finished runs are kept: continue the study with --resume"]
     assert 3.0 <= waited < 90  # the scheduler's start (a loaded machine) and the 3 s
     assert (tmp_path / "sw" / "study.json").is_file() and not (tmp_path / "sw" / "sweep.csv").exists()
+
+
+def test_a_worker_gives_a_run_s_freed_memory_back():
+    """``release_heap`` (run after every run on a worker): 195 MB freed in a thread's arena but
+    held by glibc (2000 blocks of 100 KB, below the mmap threshold, the last one kept so the
+    arena cannot shrink from its top) go back to the system. Measured: 243 MB resident before,
+    48 after, 48 at the start; the bound, within 60 MB of the start, fails if nothing is
+    released (about 195 MB above it)."""
+    import threading
+
+    from ridge.runner.executor import _worker_facts
+
+    start = _worker_facts(True)["rss_mb"]
+    keep = []
+
+    def churn():
+        blocks = [bytearray(b"\x01") * (100 << 10) for _ in range(2000)]
+        keep.append(blocks[-1])
+        del blocks
+
+    thread = threading.Thread(target=churn)
+    thread.start()
+    thread.join()
+    held = _worker_facts(False)["rss_mb"]
+    released = _worker_facts(True)["rss_mb"]
+    assert held - start > 150, (start, held)   # the test's premise: glibc held the memory
+    assert released - start < 60, (start, held, released)

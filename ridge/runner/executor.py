@@ -56,7 +56,7 @@ from ridge.runner.config import RunConfig
 from ridge.runner.solvers import SolverError
 
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
-           "ClusterLost", "NO_WORKERS_S",
+           "ClusterLost", "NO_WORKERS_S", "release_heap",
            "check_workers"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
@@ -100,8 +100,29 @@ class Outcome:
         return self.status == "ok"
 
 
-def _worker_facts() -> dict:
+def release_heap() -> bool:
+    """Give the memory a finished run freed back to the operating system: ``gc.collect()``,
+    then glibc's ``malloc_trim(0)`` (every arena; Dask's documentation recommends it for
+    worker memory that is freed but not released,
+    https://distributed.dask.org/en/stable/worker-memory.html#memory-not-released-back-to-the-os).
+    A run's MUMPS factors and meshes are freed by then (the FEM's ``close``) but glibc keeps the
+    pages, in a Dask worker in the arenas of its task threads: measured with
+    ``scripts/bench_dask.py --set mesh.rate=0.1``, a worker grew 690 -> 1160 MB over four runs
+    without it. False where there is no glibc (the collection alone)."""
     gc.collect()
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
+def _worker_facts(worker: bool = False) -> dict:
+    """Where the run ran and the process's resident memory after it; a Dask worker first gives
+    the run's freed memory back (:func:`release_heap`: it holds no run between runs)."""
+    release_heap() if worker else gc.collect()
     facts = {"pid": os.getpid(), "host": os.uname().nodename}
     try:
         with open("/proc/self/statm") as fh:  # resident pages (Linux); psutil is not needed
@@ -149,16 +170,16 @@ def run_task(task: Task, alone: bool = False) -> Outcome:
                 started = (out / RUN_FILE).is_file()
                 summary = run_single(task.config, out, force=True, progress=False,
                                      resume=started)
-        return Outcome(task.name, summary.get("status", "ok"), summary, None, _worker_facts())
+        return Outcome(task.name, summary.get("status", "ok"), summary, None, _worker_facts(alone))
     except SolverError as exc:
         summary = None
         try:
             summary = json.loads((out / "summary.json").read_text())
         except (OSError, ValueError):
             pass
-        return Outcome(task.name, "failed", summary, str(exc), _worker_facts())
+        return Outcome(task.name, "failed", summary, str(exc), _worker_facts(alone))
     except ConfigError as exc:
-        return Outcome(task.name, "refused", None, str(exc), _worker_facts())
+        return Outcome(task.name, "refused", None, str(exc), _worker_facts(alone))
 
 
 def check_workers(workers, scheduler) -> None:

@@ -310,3 +310,20 @@ def test_a_worker_gives_a_run_s_freed_memory_back():
     released = _worker_facts(True)["rss_mb"]
     assert held - start > 150, (start, held)   # the test's premise: glibc held the memory
     assert released - start < 60, (start, held, released)
+
+
+def _environ():
+    return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS")}
+
+
+def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena():
+    """One BLAS thread (Dask's default, which the byte-identical results rely on) and one glibc
+    arena (a run in a task thread's own arena measured 4-9 % slower; scripts/bench_dask.py)."""
+    from ridge.runner.executor import Executor
+
+    ex = Executor(2)
+    with ex.session():
+        client, _ = ex._open
+        seen = client.run(_environ)
+    assert len(seen) == 2
+    assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1"} for v in seen.values()), seen

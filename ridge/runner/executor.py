@@ -35,7 +35,7 @@ the runs of a scan script), one after another in this process or on a Dask clust
 
 Results are the same as serial: each run is the same code on the same config in a fresh
 process's state; the workers' BLAS use one thread (Dask's ``distributed.nanny.pre-spawn-environ``
-sets ``OMP_NUM_THREADS=1``), so a serial study is byte-identical to a parallel one when it runs
+sets ``OMP_NUM_THREADS=1``; the embedded cluster adds ``MALLOC_ARENA_MAX=1``), so a serial study is byte-identical to a parallel one when it runs
 with ``OMP_NUM_THREADS=1`` too (the Makefile's setting).
 """
 
@@ -287,8 +287,16 @@ class Executor:
         # the workers' statistical profiler walks every thread's stack each 10 ms under the GIL
         # the run needs (5 % of a worker's samples in a py-spy profile of a sweep): off, as the
         # runs are whole solver calls, not Dask graphs worth profiling
+        # a run in a worker's task thread allocates from a glibc arena of that thread: measured
+        # 4-9 % slower than the same run in a main thread (scripts/bench_dask.py's runs, one
+        # process, no Dask), and as fast with MALLOC_ARENA_MAX=1 (one arena: the worker's other
+        # threads allocate little); set, like Dask's own MALLOC_TRIM_THRESHOLD_, before each
+        # worker process starts
+        environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}),
+                   "MALLOC_ARENA_MAX": 1}
         with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,
-                              "distributed.worker.profile.enabled": False}):
+                              "distributed.worker.profile.enabled": False,
+                              "distributed.nanny.pre-spawn-environ": environ}):
             cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1,
                                                processes=True, dashboard_address=":0",
                                                silence_logs=logging.CRITICAL)

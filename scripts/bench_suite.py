@@ -7,7 +7,9 @@ declaring the suite's case (its run.toml) and checked by ``ridge verify`` (exit 
 tolerance exceeded, 2 refused as cannot be right). The changes:
 
 - ``G``, ``G1``, ``gamma``, ``m`` +1 % (``G1`` of a Prony solid: every arm's modulus; a power law
-  has none): ``max diff/allowed`` r; detected when r > 1; the smallest detected change is
+  and a poroelastic gel have none), and each of the case's own parameters (``SuiteCase.own``:
+  the surface stiffness, the drop's radius and angle, the Poisson ratio and the consolidation
+  coefficient): ``max diff/allowed`` r; detected when r > 1; the smallest detected change is
   ``1 %/r`` (the response is linear at this size: a first-order perturbation);
 - a time shift of one step: each history value reported one row later (static cases: none);
 - the surface-tension term missing: the run with ``G, G1 (arms), gamma`` scaled by 1e8 — the
@@ -70,6 +72,9 @@ def _scaled(cfg: dict, key: str, factor: float) -> dict:
             return {}
     elif key in ("gamma", "m"):
         load[key] *= factor
+    elif "." in key:   # a case's own parameter (SuiteCase.own): "section.key"
+        section, name = key.split(".")
+        cfg[section][name] *= factor
     elif key == "no tension":
         for k in ("G", "G1"):
             if k in mat:
@@ -191,7 +196,7 @@ def sensitivity(c) -> list[dict]:
         r0, code0 = _verdict(_declared(c, ref_run, tmp / "res-none"))
         out.append({"change": "none (the reference itself)", "ratio": repr(r0),
                     "detected": "yes" if code0 else "no", "smallest": "—", "exit": code0})
-        for key in ("G", "G1", "gamma", "m"):
+        for key in ("G", "G1", "gamma", "m", *c.own):
             cfg = _scaled(base, key, 1.01)
             if not cfg:
                 out.append({"change": f"{key} +1 %", "ratio": "nan", "detected": "n/a",

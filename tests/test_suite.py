@@ -88,7 +88,7 @@ def test_verify_passes_exactly_the_declared_case(tmp_path, declared):
 
 
 def test_the_property_compares_values_for_most_pairs(tmp_path):
-    """The property above is not carried by refusals: most pairs (78 of 132) share columns and
+    """The property above is not carried by refusals: most pairs share columns and
     kind, so that their values must fail."""
     pairs = [(a, b) for a in REFERENCED for b in REFERENCED if a != b]
     valued = [p for p in pairs if (p[0] in STATIC_LIKE) == (p[1] in STATIC_LIKE)

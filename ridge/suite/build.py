@@ -35,15 +35,14 @@ from pathlib import Path
 import numpy as np
 
 from ridge.problem.schema import ConfigError
-from ridge.suite.cases import CASES, SuiteCase, case
+from ridge.suite.cases import CASES, REFINED, SuiteCase, case
 
 __all__ = ["DATA", "REFINED", "generate", "reference_folder", "show", "export", "verify",
            "declared_differences", "page", "index_page", "load_reference"]
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(__file__).with_name("data")
-#: the refined quadrature whose difference from the default bounds the reference's error
-REFINED = {"panels_per_decade": 20, "nodes_per_panel": 16, "cutoff": 16.0}
+#: the most significant digits a reference claims (double precision's, less its last)
 MAX_DIGITS = 15
 #: columns that are the position of a flat extremum: an error e of the profile moves them by
 #: O(sqrt e), so they have about half the digits of the values

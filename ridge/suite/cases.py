@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["SuiteCase", "CASES", "case", "names"]
+__all__ = ["SuiteCase", "CASES", "REFINED", "case", "names"]
 
 PAPER = {"material": {"G": 0.1, "G1": 100.0}, "load": {"gamma": 0.2, "m": 1e-4},
          "geometry": {"L": 50.0}}
@@ -27,6 +27,12 @@ SHORT = {"time": {"t_end": 1.0}, "output": {"snapshots": [0.0, 0.1, 1.0]}}
 #: nodes give 11 (measured against 80 and 20)
 MOVING_QUADRATURE = {"panels_per_decade": 40, "nodes_per_panel": 16}
 MOVING_REFINED = {"panels_per_decade": 80, "nodes_per_panel": 20}
+#: the stick–slip path's slopes far from the line (x = ±1) keep 7 digits at MOVING_QUADRATURE
+#: (1.1e-8 against MOVING_REFINED): its reference is made at MOVING_REFINED, bounded by this
+STICK_SLIP_REFINED = {"panels_per_decade": 160, "nodes_per_panel": 24}
+#: the refined twin of a reference run (its error bound, ridge.suite.build): twice the default
+#: panels per decade, 16 nodes per panel, the wavenumber cutoff 16/m
+REFINED = {"panels_per_decade": 20, "nodes_per_panel": 16, "cutoff": 16.0}
 
 
 def _merge(*parts: dict) -> dict:
@@ -65,6 +71,9 @@ class SuiteCase:
     #: "folder": one result folder in the ridge result format; "drag-curve": the steady drag
     #: F_d(v) and its peak (:mod:`ridge.suite.drag`)
     kind: str = "folder"
+    #: the case's own parameters beyond G, G1, gamma, m (``"section.key"``): the sensitivity
+    #: study (scripts/bench_suite.py) changes each by 1 % too
+    own: tuple = ()
 
     @property
     def has_reference(self) -> bool:
@@ -160,6 +169,47 @@ CASES: tuple[SuiteCase, ...] = (
               "field vanishes and the answer is a difference of two large ridges and a dip.",
               _merge(PAPER, {"case": "static", "load": {"theta": 60.0, "drop_R": 2.0},
                              "geometry": {"L": 100.0}})),
+    SuiteCase("shuttleworth", "A Shuttleworth surface (Λ = 5 γs)",
+              "the tangential surface stress Λ ∂²u_x/∂x² beside γs ∂²u_y/∂x²",
+              "The paper's layer and load, growing, under a solid surface whose stress rises with "
+              "its stretch, Υ(λ) = γs + Λ (λ − 1) with Λ = 5 γs on both sides: in the linear "
+              "theory a tangential traction Λ ∂²u_x/∂x² on the top beside the normal "
+              "γs ∂²u_y/∂x² (docs/theory/shuttleworth.md).",
+              "The surface resists being stretched, so the tangential and normal tractions "
+              "couple in every mode (a 2×2 system per wavenumber) and the surface's u_x is held "
+              "back: a code that drops the tangential term, or puts it on u_y, gets u_x wrong by "
+              "a factor and the ridge's height by a few per cent.",
+              _merge(PAPER, SHORT, {"case": "growth",
+                                    "surface": {"stiffness": 5.0, "stiffness_inside": 5.0}}),
+              refined={**REFINED, "talbot_nodes": 32},
+              own=("surface.stiffness", "surface.stiffness_inside")),
+    SuiteCase("axisymmetric-drop", "A sessile drop on an axisymmetric layer (R = 2H, θ = 60°)",
+              "a circular contact line: both curvatures of the surface, the hoop strain",
+              "A sessile drop of contact radius R = 2 H and contact angle θ = 60° on a Zener "
+              "layer (G = 0.3, G1 = 100) occupying r < L/2: a ring force γ sin θ up and γ cos θ "
+              "toward the axis at r = R, the Laplace pressure 2γ sin θ / R of a spherical cap "
+              "under it, growing (docs/theory/axisymmetric.md).",
+              "The solution is a Hankel transform (J0 for u_z, J1 for u_r): a plane-strain code "
+              "or a missing hoop term u_r/r is off by the drop's curvature, of order H/R, and the "
+              "centre's dip is the balance of the pressure against the ring.",
+              _merge(PAPER, SHORT, {"case": "growth", "material": {"G": 0.3},
+                                    "geometry": {"axisymmetric": True},
+                                    "load": {"drop_R": 2.0, "theta": 60.0}}),
+              own=("load.drop_R", "load.theta")),
+    SuiteCase("poroelastic-growth", "A poroelastic gel, drained top (ν = 0.3)",
+              "the ridge growing as the solvent flows: incompressible at 0+, drained at ∞",
+              "A swollen gel under the paper's load: drained shear modulus G = 0.1, Poisson "
+              "ratio ν = 0.3, consolidation coefficient D = 1 (times in H²/D), the top drained "
+              "(p = 0), base impermeable; growing from the incompressible ridge at 0+ towards "
+              "the compressible drained one (docs/theory/poroelastic.md).",
+              "The time scale is diffusive, not a relaxation time: near the drained top the "
+              "pore pressure has a boundary layer of thickness √(D t), so the early history is "
+              "a √t law that a time integrator or a mesh coarser than √(D t) misses.",
+              _merge(PAPER, SHORT, {"case": "growth",
+                                    "material": {"model": "poroelastic", "G": 0.1, "G1": None,
+                                                 "nu": 0.3, "D": 1.0, "top": "drained"}}),
+              refined={**REFINED, "talbot_nodes": 32},
+              own=("material.nu", "material.D")),
     SuiteCase("unequal-tensions", "Unequal solid tensions",
               "γSL ≠ γSV: the solid tension jumps at the line",
               "The paper's case with the solid's tension under the liquid half of the outside "
@@ -210,7 +260,7 @@ CASES: tuple[SuiteCase, ...] = (
                               "output": {"snapshots": [0.0, 0.2, 0.4, 1.0],
                                          "probes": [-0.01, 0.01, -1.0, 1.0]}}),
               path=((0.0, 0.0), (0.2, 0.5), (0.4, 0.5), (0.6, 1.0), (0.8, 1.0)),
-              quadrature=MOVING_QUADRATURE, refined=MOVING_REFINED),
+              quadrature=MOVING_REFINED, refined=STICK_SLIP_REFINED),
     SuiteCase("finite-moderate", "Finite strain at a moderate load",
               "large-deformation kinematics (γ/G = 0.2)",
               "A neo-Hookean layer (G = 1) under a line of width m = 1e-2 and γ = 0.2, statically: "

@@ -178,8 +178,10 @@ CASES: tuple[SuiteCase, ...] = (
               "The surface resists being stretched, so the tangential and normal tractions "
               "couple in every mode (a 2×2 system per wavenumber) and the surface's u_x is held "
               "back: a code that drops the tangential term, or puts it on u_y, gets u_x wrong by "
-              "a factor and the ridge's height by a few per cent.",
-              _merge(PAPER, SHORT, {"case": "growth",
+              "a factor and the ridge's height by a few per cent. The stiff surface carries the pull "
+              "along the layer, over a shear-lag length √(Λ H/G) ≈ 7 H: at L = 50 the clamped "
+              "ends move the ridge by 5e-3 of its height, the case's layer is L = 200.",
+              _merge(PAPER, SHORT, {"case": "growth", "geometry": {"L": 200.0},
                                     "surface": {"stiffness": 5.0, "stiffness_inside": 5.0}}),
               refined={**REFINED, "talbot_nodes": 32},
               own=("surface.stiffness", "surface.stiffness_inside")),

@@ -72,9 +72,10 @@ def _scaled(cfg: dict, key: str, factor: float) -> dict:
             return {}
     elif key in ("gamma", "m"):
         load[key] *= factor
-    elif "." in key:   # a case's own parameter (SuiteCase.own): "section.key"
-        section, name = key.split(".")
-        cfg[section][name] *= factor
+    elif "." in key:   # a case's own parameters (SuiteCase.own): "section.key[&...]"
+        for one in key.split("&"):
+            section, name = one.split(".")
+            cfg[section][name] *= factor
     elif key == "no tension":
         for k in ("G", "G1"):
             if k in mat:

@@ -12,7 +12,8 @@ the tolerances a result is held to.
 (:mod:`ridge.exact`, its default quadrature) against the same run with a refined quadrature
 (:data:`REFINED`: twice the panels per decade, 16 nodes per panel, the wavenumber cutoff 16/m);
 their largest difference in a column, relative to the column's largest magnitude, bounds the
-reference's quadrature error (the closed-form time history has none of its own; docs/theory/exact.md),
+reference's quadrature error (the closed-form time history has none of its own, a Talbot
+inversion's is refined with it: ``SuiteCase.refined``; docs/theory/exact.md),
 and ``digits = floor(−log10(bound))`` (at most 15).
 
 **Verifying a result** (:func:`verify`): the result folder must declare the suite's case
@@ -125,6 +126,16 @@ def _bounds(a: Path, b: Path) -> dict[str, dict]:
     return out
 
 
+def _exact_method(run: Path) -> str:
+    """What the exact reference is, in the reference run's own words (its ``solver_info``:
+    the layer's transform and how its history is evaluated)."""
+    info = json.loads((run / "summary.json").read_text()).get("solver_info", {})
+    time_method = info.get("time_method")
+    return (f"ridge's {info.get('method', 'exact solution')}"
+            + (f", history by {time_method}" if time_method else "")
+            + " (docs/theory/exact.md)")
+
+
 def _git_commit() -> str:
     try:
         return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
@@ -186,8 +197,7 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
                       f"({c.quadrature or 'the defaults'}) and a refined one "
                       f"({c.refined or REFINED}), per column; relative to the column's largest "
                       "magnitude")
-            what = ("ridge's exact Fourier solution of the infinitely long layer "
-                    "(docs/theory/exact.md; closed-form time history, Filon quadrature in k)")
+            what = _exact_method(base)
         meta = {
             "name": c.name, "title": c.title, "checks": c.checks, "format_version": 2,
             "config": c.run_config(),

@@ -71,8 +71,9 @@ class SuiteCase:
     #: "folder": one result folder in the ridge result format; "drag-curve": the steady drag
     #: F_d(v) and its peak (:mod:`ridge.suite.drag`)
     kind: str = "folder"
-    #: the case's own parameters beyond G, G1, gamma, m (``"section.key"``): the sensitivity
-    #: study (scripts/bench_suite.py) changes each by 1 % too
+    #: the case's own parameters beyond G, G1, gamma, m (``"section.key"``, or several joined
+    #: by ``&`` changed together): the sensitivity study (scripts/bench_suite.py) changes each
+    #: by 1 % too
     own: tuple = ()
 
     @property
@@ -184,7 +185,8 @@ CASES: tuple[SuiteCase, ...] = (
               _merge(PAPER, SHORT, {"case": "growth", "geometry": {"L": 200.0},
                                     "surface": {"stiffness": 5.0, "stiffness_inside": 5.0}}),
               refined={**REFINED, "talbot_nodes": 32},
-              own=("surface.stiffness", "surface.stiffness_inside")),
+              # one stiffness for both sides: the exact solution has no other
+              own=("surface.stiffness&surface.stiffness_inside",)),
     SuiteCase("axisymmetric-drop", "A sessile drop on an axisymmetric layer (R = 2H, θ = 60°)",
               "a circular contact line: both curvatures of the surface, the hoop strain",
               "A sessile drop of contact radius R = 2 H and contact angle θ = 60° on a Zener "

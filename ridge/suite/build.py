@@ -495,9 +495,12 @@ def page(c: SuiteCase, sensitivity: Path = SENSITIVITY) -> str:
                   "response is linear at this size).", "",
                   "| change | max diff/allowed | detected | smallest detected change |",
                   "|---|---|---|---|"]
+        def cell(v):   # a "|" inside a cell would split it
+            return str(v).replace("|", "\\|")
+
         for r in sens:
-            lines.append(f"| {r['change']} | {float(r['ratio']):.3g} | {r['detected']} | "
-                         f"{r['smallest']} |")
+            lines.append(f"| {cell(r['change'])} | {float(r['ratio']):.3g} | {r['detected']} | "
+                         f"{cell(r['smallest'])} |")
     else:
         lines.append("Not measured yet (`python scripts/bench_suite.py`).")
     lines += ["", "## Use it", "",

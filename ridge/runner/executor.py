@@ -35,8 +35,9 @@ the runs of a scan script), one after another in this process or on a Dask clust
 
 Results are the same as serial: each run is the same code on the same config in a fresh
 process's state; the workers' BLAS use one thread (Dask's ``distributed.nanny.pre-spawn-environ``
-sets ``OMP_NUM_THREADS=1``; the embedded cluster adds ``MALLOC_ARENA_MAX=1``), so a serial study is byte-identical to a parallel one when it runs
-with ``OMP_NUM_THREADS=1`` too (the Makefile's setting).
+sets ``OMP_NUM_THREADS=1``; the embedded cluster adds ``MALLOC_ARENA_MAX=1``), so a serial study
+is byte-identical to a parallel one when it runs with ``OMP_NUM_THREADS=1`` too (the Makefile's
+setting).
 """
 
 from __future__ import annotations
@@ -288,10 +289,10 @@ class Executor:
         # the run needs (5 % of a worker's samples in a py-spy profile of a sweep): off, as the
         # runs are whole solver calls, not Dask graphs worth profiling
         # a run in a worker's task thread allocates from a glibc arena of that thread: measured
-        # 4-9 % slower than the same run in a main thread (scripts/bench_dask.py's runs, one
-        # process, no Dask), and as fast with MALLOC_ARENA_MAX=1 (one arena: the worker's other
-        # threads allocate little); set, like Dask's own MALLOC_TRIM_THRESHOLD_, before each
-        # worker process starts
+        # 1.02x (70k DOFs) and 1.38x (238k) the same run's time in a main thread, 0.95x and
+        # 1.08x with MALLOC_ARENA_MAX=1 (scripts/bench_dask_overhead.py, no Dask; the worker's
+        # other threads allocate little); set, like Dask's own MALLOC_TRIM_THRESHOLD_, in the
+        # environment each worker process starts with
         environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}),
                    "MALLOC_ARENA_MAX": 1}
         with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,

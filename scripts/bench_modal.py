@@ -125,8 +125,6 @@ def main(argv=None) -> int:
     for solver in args.solvers.split(","):
         for name, time_keys in variants:
             raw = apply_overrides({**base, "solver": solver, "time": dict(time_keys)}, args.sets)
-            if solver == "bem" and "modal_rtol" in time_keys:
-                continue  # the BEM decomposes its pencil whole: no tolerance to trade
             res, cpu, all_cpu = timed(raw, args.repeats)
             info = res.summary["solver_info"]
             tm = info.get("time_method", {"method": "step"})
@@ -134,7 +132,8 @@ def main(argv=None) -> int:
                    "modal_rtol": parse_config(raw).time.modal_rtol if name == "modal" else "",
                    "cpu_s": cpu, **{f"err_{c}": v for c, v in rel_error(res, exact).items()},
                    "basis": tm.get("basis_size", tm.get("modes", "")),
-                   "factorised_moduli": tm.get("factorised_moduli", ""),
+                   "factorised_moduli": tm.get("factorised_moduli",
+                                               len(tm.get("basis", {}).get("poles", [])) or ""),
                    "back_substitutions": tm.get("back_substitutions", ""),
                    "error_estimate": tm.get("error_estimate", tm.get("max_rel_diff_direct", "")),
                    "steps": res.summary["steps"], "dofs": info.get("dofs", info.get("unknowns", ""))}

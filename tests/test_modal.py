@@ -156,6 +156,77 @@ def test_bem_modal_is_the_limit_of_tiny_steps(material):
     assert err[256] / err[1024] > 16.0, err
 
 
+def _bem_reduced_and_full(base, material=None, stiffness=0.0):
+    """The BEM_SMALL pencil's growth history (the top unknowns over the default grid) from the
+    reduced basis and from the full decomposition, and the basis' report."""
+    from ridge.bem.modal import BemSolver, reduced_modes
+    from ridge.time.modal import ModalHistory, decompose
+
+    raw = json.loads(json.dumps(base))
+    raw["surface"] = {"stiffness": stiffness, "stiffness_inside": stiffness}
+    cfg = _cfg(raw, material=material, method="modal")
+    grid = time_grid(cfg)
+    system = BemSolver(cfg, X, grid).system
+    f = system.load_vector(cfg.tension.total_load(cfg.load))
+    out = []
+    reduced, info = reduced_modes(system.B, system.C, f, cfg.material, cfg.time.modal_rtol)
+    for modes in (reduced, decompose(system.B, system.C)):
+        if modes is None:
+            return None, None, info, system.n_unknowns
+        hist = ModalHistory(cfg.material, modes, modes.left @ f, 1.0)
+        out.append((modes.right @ hist.coefficients(Case.GROWTH, grid.times)).real)
+    return out[0], out[1], info, system.n_unknowns
+
+
+@pytest.mark.parametrize("material,stiffness", [
+    (None, 0.0), (None, 5.0), ({"model": "prony", "G": 0.1, "arms": PRONY3}, 5.0),
+    ({"model": "power-law", "G": 0.1, "n": 0.5, "tau_c": 1.0}, 0.0)],
+    ids=["zener", "zener-shuttleworth", "prony3-shuttleworth", "power-law"])
+def test_bem_reduced_basis_gives_the_full_decomposition_s_history(material, stiffness):
+    """The BEM's modes from a rational Krylov basis (bem_reference/modal.py) against every
+    mode of the 319-unknown pencil: the growth history of every top unknown agrees to 1e−10
+    of its largest value (measured 5.9e−13 to 3.9e−12: the full decomposition's own error
+    against the direct solves is 1e−12 to 1e−11), from a basis of at most a quarter of the
+    unknowns (48–64 measured)."""
+    reduced, full, info, n = _bem_reduced_and_full(BEM_SMALL, material, stiffness)
+    assert reduced is not None, info
+    assert info["size"] <= n // 4, info
+    assert np.abs(reduced - full).max() < 1e-10 * np.abs(full).max()
+
+
+def test_bem_reduced_basis_is_checked_off_the_real_axis(monkeypatch):
+    """Four moments a pole: the greedy loop reaches the full decomposition's history (1e−10,
+    measured 2.6e−12) because it checks the residual on the frequency curve ``μ(iω)`` and
+    deepens its poles there; checked on the real interval ``[G∞, G0]`` alone the same basis
+    stops with its history 1.5e−8 off (measured), which the checks against the direct solves
+    at three real moduli do not see."""
+    import ridge.bem.modal as bm
+
+    monkeypatch.setattr(bm, "DEPTH", 4)
+    reduced, full, info, _ = _bem_reduced_and_full(BEM_SMALL)
+    assert np.abs(reduced - full).max() < 1e-10 * np.abs(full).max(), info
+    monkeypatch.setattr(bm, "frequency_candidates", lambda material: np.zeros(0))
+    reduced, full, info, _ = _bem_reduced_and_full(BEM_SMALL)
+    assert np.abs(reduced - full).max() > 1e-9 * np.abs(full).max(), info
+
+
+def test_bem_modal_without_a_reduced_basis_decomposes_the_whole_pencil(monkeypatch):
+    """A reduced basis that does not converge is no failure: every mode of the pencil
+    instead, said in ``solver_info.time_method.basis``, and the history is the same."""
+    import ridge.bem.modal as bm
+
+    cfg = _cfg(BEM_SMALL, method="modal")
+    reduced, info = _bem_history(cfg)
+    assert info["time_method"]["basis"]["basis"] == "reduced", info["time_method"]
+    monkeypatch.setattr(bm, "reduced_modes",
+                        lambda *a: (None, {"basis": "reduced", "reason": "told to fail"}))
+    full, info = _bem_history(cfg)
+    tm = info["time_method"]
+    assert tm["method"] == "modal" and tm["basis"]["basis"] == "full", tm
+    assert tm["modes"] == tm["unknowns"]
+    assert _rel(reduced, full) < 1e-10
+
+
 def test_bem_decay_is_static_minus_growth_and_ends_are_direct_solves():
     """Through the driver: decay(t) + growth(t) = static at every snapshot, to 1e−10 of the
     static profile (round-off of the modal sums); the modal 0⁺ and t → ∞ states are the LU

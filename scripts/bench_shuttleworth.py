@@ -22,7 +22,7 @@
    recursion on the same grid, BEM and FEM modal (default mesh and ``h_max = 0.1``) against
    the Talbot history; the worst step
    of ``uy_max``, ``slope_at_0.01``, ``slope_at_1`` (each relative to its column's largest
-   value). ``bem_steps``: at ``Λ = 1e6``, where the BEM steps, its history against the
+   value). ``bem_steps``: at ``Λ = 1e6`` the BEM stepped, its history against the
    time-exact one at 32, 64, 128 steps a block (``bem_steps.csv``).
 3. ``exact``: the exact solution's self-convergence: the default Filon rule and Talbot nodes
    against a rule with twice the panels per decade, 16 nodes per panel, cutoff 20, k_first
@@ -165,9 +165,10 @@ def growth(results):
 
 
 def bem_steps(results):
-    """Λ = 1e6: the BEM's modal decomposition fails its residual check and the run steps; its
-    history against the time-exact (Talbot) one as the step shrinks (``steps_per_block`` 32,
-    64, 128: the default grid's time error is 2.5e-5, second order)."""
+    """Λ = 1e6, the BEM stepped (``[time] method = "step"``; before bdc82d0 its modal
+    decomposition failed its residual check there and the run stepped by itself): its history
+    against the time-exact (Talbot) one as the step shrinks (``steps_per_block`` 32, 64, 128:
+    the default grid's time error is 2.5e-5, second order)."""
     rows = []
     lam, cols = 1e6, ("uy_max", "slope_at_0.01", "slope_at_1")
     base = {"case": "growth", "output": {"fields": False}, **surface(lam)}

@@ -37,7 +37,7 @@ import math
 
 __all__ = ["AUTO_KEYS", "SIZES", "STEPPED", "LEGACY", "physics_sizes", "for_config",
            "marches_in_steps",
-           "legacy_resolved", "stiffest_modulus", "sizes_used"]
+           "legacy_resolved", "stiffest_modulus", "sizes_used", "refined", "REFINED_KEYS"]
 
 #: the size-law keys of :class:`ridge.meshes.options.MeshOptions` whose default 0 means "from the
 #: physics" (this module)
@@ -95,6 +95,20 @@ def legacy_resolved(options):
     values = {k: getattr(options, k) or v for k, v in LEGACY.items()}
     values["h_load"] = options.h_load or values["h_min"]
     return dataclasses.replace(options, **values)
+
+
+#: what a refinement level divides: every size and every grading's slope ``dh/dd`` (the zones'
+#: radii stay), so that the size field ``h(d)`` is divided everywhere
+REFINED_KEYS = ("h_min", "h_load", "h_max", "rate", "tip_rate", "ec_rate")
+
+
+def refined(options, factor: float) -> dict:
+    """The ``[mesh]`` table of resolved ``options`` with ``h(d)`` divided by ``factor``
+    everywhere (:data:`REFINED_KEYS` divided, the zones' radii as they are, explicit): a level
+    of a refinement study, e.g. the finite-strain references of ``ridge verify``."""
+    table = {k: getattr(options, k) for k in AUTO_KEYS}
+    table.update({k: getattr(options, k) / factor for k in REFINED_KEYS})
+    return table
 
 
 def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf,

@@ -74,9 +74,11 @@ def test_verify_passes_exactly_the_declared_case(tmp_path, declared):
 
     report = ridge.verify(build.DATA / declared)
     assert report.ok
-    # the references are the suite's: the exact solution, or the FEM–BEM pair where none exists
+    # the references are the suite's: the exact solution, or the FEM–BEM pair where none exists,
+    # or (finite strain) our FEM on a refined mesh
+    c = build.case(declared)
     kinds = [r.kind for r in report.references]
-    assert kinds == (["fem", "bem"] if build.case(declared).pair else ["exact"]), kinds
+    assert kinds == (["fem", "bem"] if c.pair else ["fem-refined"] if c.finite else ["exact"]), kinds
     assert main(["suite", "verify", declared, str(build.DATA / declared), "--quiet"]) == 0
     for made in REFERENCED:
         if made == declared:
@@ -156,8 +158,20 @@ def test_export_is_plain_csv_and_the_standalone_script_compares(tmp_path, name):
     assert p.returncode == 1 and "FAIL" in p.stdout, p.stdout + p.stderr
 
 
-@pytest.mark.parametrize("name", REFUSED)
-def test_a_case_without_reference_is_refused_in_one_line(tmp_path, capsys, name):
+def test_every_case_has_a_reference():
+    """Issue 26's "verify refuses nothing that ridge run can compute": since the finite-strain
+    cases are referenced by our FEM on refined meshes, no suite case is without a reference."""
+    assert REFUSED == []
+
+
+def test_a_case_without_reference_is_refused_in_one_line(tmp_path, capsys, monkeypatch):
+    """The refusal a case without reference would get (none has one today: a made-up case)."""
+    from ridge.suite import cases
+
+    name = "no-reference"
+    monkeypatch.setattr(cases, "CASES", (*cases.CASES, cases.SuiteCase(
+        name, "A case without reference", "nothing", "nothing", "nothing",
+        refused="made up for this test")))
     for argv in (["suite", "export", name, str(tmp_path / "x")],
                  ["suite", "verify", name, str(build.DATA / "paper-static")]):
         assert main(argv) == 2

@@ -217,9 +217,6 @@ MALFORMED = {
     "missing case": (_toml('case = "growth"\n', ""), "case missing"),
     "a Zener key on another material": (_toml("G1 = 100.0\n", 'G1 = 100.0\nmodel = "prony"\n'),
                                         "not a key of model = 'prony'"),
-    "finite strain (no exact solution)": (
-        _toml('case = "growth"', 'format = 2\nkinematics = "finite"\ncase = "growth"'),
-        "no reference for finite strain"),
     "a version-2 key in a version-1 case file": (
         _toml('case = "growth"', 'kinematics = "finite"\ncase = "growth"'), "declare format = 2"),
     "an unknown format version": (_toml('case = "growth"', 'format = 3\ncase = "growth"'),
@@ -489,6 +486,46 @@ def test_verify_refuses_a_driven_line_in_one_line(tmp_path, capsys):
     assert main(["verify", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and 'case = "driven"' in err, err
+
+
+#: the suite's moderate finite-strain case (G = 1, γ = 0.2, m = 1e-2, static): 2 s a run
+FINITE = ["run", str(GROWTH), "--set", "solver=fem", "--set", "case=static", "--set", "G=1", "--set",
+          "gamma=0.2", "--set", "m=1e-2", "--set", 'fem.kinematics="finite"', "--set",
+          "output.fields=false", "--quiet"]
+
+
+def test_finite_strain_is_verified_against_our_fem_on_a_refined_mesh(tmp_path, capsys):
+    """No exact solution and no second solver: the reference is our finite-strain FEM on its
+    mesh refined 2x, the bound 3x its difference from the FEM's own mesh (measured on this
+    case: 3.1e-6 of uy_max = 1e-4 relative, 4.3e-5 in the slope at 0.01). Our own run passes
+    (its largest diff/allowed 0.2, measured); the same run with u_y scaled by 1.005 — what a
+    1 % softer layer would roughly give at this load — fails in the heights; another
+    finite-strain load of a ridge run is refused in one line, and so is ``--with``."""
+    import ridge
+
+    out = tmp_path / "finite"
+    assert main([*FINITE, "--out", str(out)]) == 0
+    report = ridge.verify(out)
+    assert report.ok, report
+    assert [r.kind for r in report.references] == ["fem-refined"]
+    assert any("no exact solution for finite strain" in n for n in report.notes)
+    bound = report.references[0].extra["uy_max"]
+    assert 0 < float(bound[0]) < 1e-3 * abs(float(report.references[0].history["uy_max"][0]))
+    scaled = tmp_path / "scaled"
+    shutil.copytree(out, scaled)
+    for name in ("history.csv", "profiles.csv"):
+        _edit_csv(name, lambda h, rows: (h, [[v * 1.005 if h[j] in ("uy_max", "uy")
+                                              else v for j, v in enumerate(r)] for r in rows]))(scaled)
+    report = ridge.verify(scaled)
+    assert not report.ok and {"uy_max", "profile.uy"} <= {c.key for c in report.failed}, report
+    assert main(["verify", str(out), "--with", "bem", "--quiet"]) == 2
+    assert "--with bem" in capsys.readouterr().err
+    point = tmp_path / "point"
+    assert main([*FINITE, "--set", 'finite.load="point"', "--out", str(point)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(point), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "[finite] load = 'point'" in err, err
 
 
 #: the new physics the exact solver covers, each beside its neighbour: the same layer and load

@@ -55,11 +55,15 @@ def _case_file(c: SuiteCase) -> str:
     from ridge.verification.format import _toml_value
 
     cfg = c.run_config()
+    code = ("ridge FEM (finite strain, refined mesh), suite reference" if c.finite else
+            "ridge exact (Fourier), suite reference")
     lines = [f"# ridge benchmark suite: {c.name} ({c.title}); ridge result format, version 2",
-             f"code = {_toml_value('ridge exact (Fourier), suite reference')}", "format = 2",
+             f"code = {_toml_value(code)}", "format = 2",
              f"case = {_toml_value(cfg['case'])}"]
     if c.steady:
         lines.append("steady = true")
+    if c.finite:
+        lines.append('kinematics = "finite"')
     for section in ("material", "load", "geometry", "surface", "time", "output"):
         table = dict(cfg.get(section, {}))
         if section == "output":
@@ -75,7 +79,8 @@ def _path_csv(c: SuiteCase) -> str:
     return "t,x0\n" + "".join(f"{t!r},{x!r}\n" for t, x in c.path)
 
 
-def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = None) -> Path:
+def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = None,
+         level: float | None = None) -> Path:
     import ridge
 
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -84,7 +89,11 @@ def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = No
         path_file = out.parent / f"{out.name}-path.csv"
         path_file.write_text(_path_csv(c))
     cfg = c.run_config(str(path_file) if path_file else None)
-    if solver:   # the other solver of a pair (no exact solution)
+    if level is not None:   # a finite-strain level: the FEM's own mesh refined `level` times
+        from ridge.meshes.defaults import legacy_resolved, refined as refined_mesh
+        from ridge.meshes.options import MeshOptions
+        cfg = {**cfg, "mesh": refined_mesh(legacy_resolved(MeshOptions()), level)}
+    elif solver:   # the other solver of a pair (no exact solution)
         cfg = {**cfg, "solver": solver}
     elif refined:
         cfg = {**cfg, "fourier": {**cfg.get("fourier", {}), **(c.refined or REFINED)}}
@@ -100,8 +109,9 @@ def _table(path: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
 
 
-def _bounds(a: Path, b: Path) -> dict[str, dict]:
-    """Per column of ``a``'s CSVs: the largest |a − b| and it relative to max |b|."""
+def _bounds(a: Path, b: Path, factor: float = 1.0) -> dict[str, dict]:
+    """Per column of ``a``'s CSVs: ``factor`` × the largest |a − b|, and it relative to
+    max |b|."""
     out = {}
     for name in ("history.csv", "profiles.csv"):
         if not (a / name).exists():
@@ -116,7 +126,7 @@ def _bounds(a: Path, b: Path) -> dict[str, dict]:
             both = np.isfinite(x) & np.isfinite(y)
             if not both.any():
                 continue
-            diff = float(np.max(np.abs(x[both] - y[both])))
+            diff = factor * float(np.max(np.abs(x[both] - y[both])))
             scale = float(np.max(np.abs(y[both])))
             rel = diff / scale if scale > 0 else (0.0 if diff == 0 else math.inf)
             digits = (MAX_DIGITS if rel <= 10.0 ** -MAX_DIGITS
@@ -159,6 +169,8 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
         return _generate_drag(c, out)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        if c.finite:
+            return _generate_finite(c, out, tmp)
         base = _run(c, tmp / "default")
         if not c.pair:   # the infinite layer must stand for the case's finite one
             from ridge.verification.format import load_result
@@ -226,6 +238,71 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
             "git_commit": _git_commit(),
         }
         _install(stage, out, meta)
+    return out
+
+
+def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
+    """A finite-strain case: our FEM at :attr:`SuiteCase.mesh_levels`; the finest written, its
+    bound ``FINITE_SAFETY`` × its difference from the level before (the two-grid convergence
+    index at order one, ridge.verification.verifier), the observed order of each column from
+    the three levels beside it."""
+    from ridge.runner.output import atomic_write_text
+    from ridge.verification.format import default_tolerance
+    from ridge.verification.verifier import FINITE_SAFETY
+
+    runs = [_run(c, tmp / f"level-{f:g}", level=f) for f in c.mesh_levels]
+    base, before = runs[-1], runs[-2]
+    bounds = _bounds(base, before, FINITE_SAFETY)
+    if len(runs) >= 3:
+        coarse = _bounds(runs[-2], runs[-3])
+        for key, b in bounds.items():
+            d_fine, d_coarse = b["abs"] / FINITE_SAFETY, coarse.get(key, {}).get("abs", math.nan)
+            ratio = c.mesh_levels[-1] / c.mesh_levels[-2]
+            b["observed_order"] = (math.log(d_coarse / d_fine) / math.log(ratio)
+                                   if d_fine > 0 and d_coarse > 0 else None)
+    stage = tmp / "reference"
+    stage.mkdir()
+    for name in ("history.csv", "profiles.csv"):
+        if (base / name).exists():
+            shutil.copy(base / name, stage / name)
+    atomic_write_text(stage / "run.toml", _case_file(c))
+    from ridge.problem.columns import SOLVER_COLUMNS
+
+    tolerances = {}
+    for key in bounds:   # a solver column (tip_alpha): no format tolerance, its bound alone
+        r, a = (0.0, 0.0) if key in SOLVER_COLUMNS else default_tolerance(key)
+        tolerances[key] = {"rtol": r, "atol": a + bounds[key]["abs"]}
+    levels = ", ".join(f"{f:g}x" for f in c.mesh_levels)
+    meta = {
+        "name": c.name, "title": c.title, "checks": c.checks, "format_version": 2,
+        "config": c.run_config(),
+        "reference": (f"our finite-strain FEM (incompressible neo-Hookean, Taylor–Hood P2–P1, the "
+                      f"line force on the deformed surface) on its mesh refined "
+                      f"{c.mesh_levels[-1]:g}x (no exact solution exists)"),
+        "error_bound": bounds,
+        "error_bound_method": (f"{FINITE_SAFETY:g} x the largest difference between the FEM on its "
+                               f"mesh refined {c.mesh_levels[-1]:g}x and {c.mesh_levels[-2]:g}x, per "
+                               "column (Roache's two-grid convergence index at order one, "
+                               "conservative for every order >= 1; observed_order from the levels "
+                               f"{levels}); relative to the column's largest magnitude"),
+        "mesh_levels": list(c.mesh_levels),
+        "digits": min((b["digits"] for b in bounds.values()), default=MAX_DIGITS),
+        "digits_of_values": min((b["digits"] for k, b in bounds.items() if k not in POSITIONS),
+                                default=MAX_DIGITS),
+        "written_digits": 17,
+        "tolerances": tolerances,
+        "tolerance_rule": "|value - reference| <= atol + rtol * scale; scale = |reference| "
+                          "in a history, the largest |reference| of the profile at that time "
+                          "in a profile (docs/format.md)",
+        "provenance": ("one code refined: our finite-strain FEM at three meshes; ridge verify "
+                       "checks a finite-strain result against the same FEM on its mesh refined "
+                       "2x, with 3x that run's difference from its own mesh added to every point "
+                       "(tip_alpha and neumann_residual, this FEM's own extrapolation to the tip, "
+                       "are not verified there; here their tolerance is their bound alone)"),
+        "command": "python scripts/make_suite.py " + c.name,
+        "git_commit": _git_commit(),
+    }
+    _install(stage, out, meta)
     return out
 
 
@@ -371,7 +448,8 @@ inside your range (give the reference's times to compare without interpolation) 
 profiles linearly in x, and applies `|yours - reference| <= atol + rtol*scale` with the
 tolerances of `reference.json`. Exit 0: pass; 1: a tolerance exceeded (the first failure is
 printed). With ridge installed, `ridge suite verify {c.name} YOUR_RESULT_FOLDER` checks a folder
-in the ridge result format against the exact solution at your own times.
+in the ridge result format against {"our finite-strain FEM on a refined mesh" if c.finite
+else "the exact solution"} at your own times and points.
 """
 
 
@@ -404,6 +482,10 @@ def declared_differences(c: SuiteCase, data) -> list[str]:
         if want.case.value == "moving" and (got.load.path.t, got.load.path.x) != \
                 (want.load.path.t, want.load.path.x):
             diffs.append("[load] path: another path than the suite's")
+        kinematics = data.declared.kinematics if data.declared else "small_strain"
+        if kinematics != ("finite" if c.finite else "small_strain"):
+            diffs.append(f"kinematics = {kinematics!r} (the suite's: "
+                         f"{'finite' if c.finite else 'small_strain'!r})")
         if bool(data.declared and data.declared.steady) != c.steady:
             diffs.append(f"steady = {not c.steady} (the suite's: {c.steady})")
         return diffs
@@ -486,7 +568,8 @@ def page(c: SuiteCase, sensitivity: Path = SENSITIVITY) -> str:
     sens = _sensitivity(Path(sensitivity)).get(c.name)
     lines += ["## Sensitivity: what passing means", ""]
     if sens:
-        lines += ["Each row: our exact run with one change, verified against this case "
+        lines += [f"Each row: our {'finite-strain FEM' if c.finite else 'exact'} run with one "
+                  "change, verified against this case "
                   "(`scripts/bench_suite.py`, results/suite/sensitivity.csv). "
                   "`max diff/allowed` is the largest over the value checks (not the positions "
                   "of extrema nor x0, whose response is not linear); `detected` is ridge verify's "
@@ -507,7 +590,8 @@ def page(c: SuiteCase, sensitivity: Path = SENSITIVITY) -> str:
               "Export it (plain CSV and JSON, a README, `compare_with_reference.py`), and compare "
               "a result with it without ridge — here the reference itself, which passes; "
               f"`ridge suite verify {c.name} YOURS` checks a folder in the ridge result format "
-              "against the exact solution at its own times:", "",
+              + ("against our finite-strain FEM on a refined mesh at its own points:" if c.finite
+                 else "against the exact solution at its own times:"), "",
               "```sh", f"ridge suite show {c.name} > /dev/null",
               f"ridge suite export {c.name} exported --quiet",
               "python3 -I -S exported/compare_with_reference.py exported exported",

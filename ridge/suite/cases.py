@@ -30,6 +30,9 @@ MOVING_REFINED = {"panels_per_decade": 80, "nodes_per_panel": 20}
 #: the stick–slip path's slopes far from the line (x = ±1) keep 7 digits at MOVING_QUADRATURE
 #: (1.1e-8 against MOVING_REFINED): its reference is made at MOVING_REFINED, bounded by this
 STICK_SLIP_REFINED = {"panels_per_decade": 160, "nodes_per_panel": 24}
+#: the finite-strain references' meshes: the FEM's own, refined 2x and 4x (each size and
+#: grading divided; 9k, 34k, 134k DOFs; the last 16 s and 124 s for the two cases)
+FINITE_LEVELS = (1.0, 2.0, 4.0)
 #: the refined twin of a reference run (its error bound, ridge.suite.build): twice the default
 #: panels per decade, 16 nodes per panel, the wavenumber cutoff 16/m
 REFINED = {"panels_per_decade": 20, "nodes_per_panel": 16, "cutoff": 16.0}
@@ -71,6 +74,11 @@ class SuiteCase:
     #: "folder": one result folder in the ridge result format; "drag-curve": the steady drag
     #: F_d(v) and its peak (:mod:`ridge.suite.drag`)
     kind: str = "folder"
+    #: finite strain (no exact solution, no second solver): our finite-strain FEM on its mesh
+    #: refined by each factor (ridge.meshes.defaults.refined); the last is written, the bound is
+    #: ridge.verification.verifier.FINITE_SAFETY × its difference from the one before, the
+    #: first gives the observed order (ridge.suite.build.generate)
+    mesh_levels: tuple = ()
     #: the case's own parameters beyond G, G1, gamma, m (``"section.key"``, or several joined
     #: by ``&`` changed together): the sensitivity study (scripts/bench_suite.py) changes each
     #: by 1 % too
@@ -80,10 +88,19 @@ class SuiteCase:
     def has_reference(self) -> bool:
         return not self.refused
 
+    @property
+    def finite(self) -> bool:
+        """Finite strain: referenced by our FEM at :attr:`mesh_levels`."""
+        return bool(self.mesh_levels)
+
     def run_config(self, path_file: str | None = None) -> dict:
-        """The config of ``ridge run`` (solver fourier), ``path_file`` the path CSV if any."""
-        cfg = _merge({"solver": self.pair[0] if self.pair else "fourier"}, self.config,
+        """The config of ``ridge run`` (solver fourier; the pair's first solver; the
+        finite-strain FEM), ``path_file`` the path CSV if any."""
+        solver = self.pair[0] if self.pair else "fem" if self.finite else "fourier"
+        cfg = _merge({"solver": solver}, self.config,
                      {"output": {"fields": False, "checkpoint_every": 0}})
+        if self.finite:
+            cfg = _merge(cfg, {"fem": {"kinematics": "finite"}})
         if self.path:
             cfg = _merge(cfg, {"load": {"path": path_file or "path.csv"}})
         if self.steady:
@@ -268,19 +285,21 @@ CASES: tuple[SuiteCase, ...] = (
     SuiteCase("finite-moderate", "Finite strain at a moderate load",
               "large-deformation kinematics (γ/G = 0.2)",
               "A neo-Hookean layer (G = 1) under a line of width m = 1e-2 and γ = 0.2, statically: "
-              "ridge's FEM with [fem] kinematics = finite.",
+              "ridge's FEM with [fem] kinematics = finite, the line force on the deformed surface.",
               "The tip's angle approaches Neumann's asin(γ/2γs) only with the deformed load; no "
-              "closed form exists.",
-              {"case": "static", "material": {"G": 1.0}, "load": {"gamma": 0.2, "m": 1e-2}},
-              refused="finite strain has no exact solution, and no FEM two-refinement reference "
-                      "is built yet (scripts/bench_finite.py studies it)"),
+              "closed form exists, so the reference is a refinement study of one code.",
+              {"case": "static", "material": {"G": 1.0, "G1": 100.0}, "geometry": {"L": 50.0},
+               "load": {"gamma": 0.2, "m": 1e-2}},
+              mesh_levels=FINITE_LEVELS),
     SuiteCase("de-pascalis", "de Pascalis et al.'s large deformation",
               "finite strain at γ/G ≈ 0.5 (G = 2.7, γ = 1.33)",
-              "de Pascalis et al.'s case: a neo-Hookean layer, G = 2.7, γ = 1.33, static.",
-              "Strains of order one at the tip; the linear theory is off by tens of percent.",
-              {"case": "static", "material": {"G": 2.7}, "load": {"gamma": 1.33, "m": 1e-2}},
-              refused="finite strain has no exact solution, and no FEM two-refinement reference "
-                      "is built yet (scripts/bench_finite.py studies it)"),
+              "de Pascalis et al.'s case: a neo-Hookean layer, G = 2.7, γ = 1.33, static, the line "
+              "force on the deformed surface.",
+              "Strains of order one at the tip; the linear theory is off by tens of percent, and "
+              "the slope next to the line converges slowest (two digits).",
+              {"case": "static", "material": {"G": 2.7, "G1": 100.0}, "geometry": {"L": 50.0},
+               "load": {"gamma": 1.33, "m": 1e-2}},
+              mesh_levels=FINITE_LEVELS),
 )
 
 

@@ -245,6 +245,8 @@ class Declared:
     version: int = 1
     kinematics: str = "small_strain"
     steady: bool = False
+    #: a ridge run's ``[finite] load`` (a case file has the format's one: "deformed")
+    finite_load: str = "deformed"
 
 
 def _declared(raw: dict, where: Path) -> Declared:
@@ -302,7 +304,8 @@ def _read_case(path: Path) -> tuple[dict, str, Path, Declared]:
         # FEM's, the steady ridge its exact solver's option
         fem, fourier = config.get("fem") or {}, config.get("fourier") or {}
         declared = Declared(2, "finite" if fem.get("kinematics") == "finite" else "small_strain",
-                            bool(fourier.get("steady", False)) and raw.get("case") == "moving")
+                            bool(fourier.get("steady", False)) and raw.get("case") == "moving",
+                            str((config.get("finite") or {}).get("load", "deformed")))
     else:
         raise ConfigError(f"{path}: no {SCHEMA['case_file']['file']} (the case); see docs/format.md")
     material = raw.get("material", {})
@@ -316,15 +319,6 @@ def _read_case(path: Path) -> tuple[dict, str, Path, Declared]:
             raise ConfigError(f"{where}: {'[' + section + '] ' if section else ''}{name} missing; "
                               f"the case needs {', '.join(_REQUIRED)}")
     return raw, code, where, declared
-
-
-def refuse_finite(data: "ResultData") -> None:
-    """Finite strain has no exact solution, and no FEM two-refinement reference is built: one
-    line (the folder is read — its solver columns noted — but not verified)."""
-    if data.declared is not None and data.declared.kinematics == "finite":
-        raise ConfigError(f"{data.path}: kinematics = \"finite\": ridge verify has no reference "
-                          "for finite strain (no exact solution); compare two FEM refinements "
-                          "with ridge compare")
 
 
 def parseable(raw: dict, declared: Declared) -> dict:
@@ -350,8 +344,8 @@ def parseable(raw: dict, declared: Declared) -> dict:
 
 def _unreferenced(config) -> str | None:
     """The setting of a case that ``ridge verify`` cannot reference, as ``[section] key =
-    value``; None for a case it references. A driven line (``case = "driven"``) is the one (finite
-    strain is refused by :func:`refuse_finite`): its path solves the line's force balance
+    value``; None for a case it references. A driven line (``case = "driven"``) is the one: its
+    path solves the line's force balance
     stepped in time, so a reference would be our scheme's answer on the result's steps."""
     from ridge.problem.parameters import Case
 

@@ -24,9 +24,16 @@ tensions or stiffnesses (``[surface] gamma_inside ≠ 1``, ``stiffness_inside �
 no Fourier solution: the references are our FEM and our BEM, each with its gate bound and,
 added to the allowed difference of every point, the pair's measured disagreement there
 (:func:`pair_disagreement`); where the BEM cannot carry the case (axisymmetric, poroelastic) no
-such pair exists and the case is refused in one line. Finite strain is refused in one line
-(:func:`ridge.verification.format.refuse_finite`), and so is a driven line (its path is our
-time-stepping scheme's answer, not the case's: :func:`ridge.verification.format.load_result`).
+such pair exists and the case is refused in one line. Finite strain (``kinematics = "finite"``)
+has no exact solution either, and no second solver of ours carries it: its reference is our
+finite-strain FEM on a mesh refined :data:`FINITE_REFINEMENT` times (every size and grading
+halved, :func:`ridge.meshes.defaults.refined`), and its error bound, added point by point,
+:data:`FINITE_SAFETY` times that run's difference from the FEM's own mesh (the
+grid-convergence index of a two-grid study at order one, Roache, *J. Fluids Eng.* 116, 405
+(1994), DOI 10.1115/1.2910291: conservative for every order ≥ 1; the suite's finite-strain
+cases measured orders 1.7–5 on three levels, `scripts/make_suite.py`). A driven line is refused
+in one line (its path is our time-stepping scheme's answer, not the case's:
+:func:`ridge.verification.format.load_result`).
 
 A point passes when ``|value − reference| ≤ atol + rtol·scale`` (``ridge compare``'s rule;
 ``scale`` is ``|reference|`` in a history, the largest ``|reference|`` of the profile at that time
@@ -51,7 +58,7 @@ import numpy as np
 
 from ridge.verification.compare import Tolerance, _align, load_run, load_tolerances
 from ridge.verification.format import (PROFILE_FIELDS, ResultData, default_tolerance, load_result,
-                                      probe_of, refuse_finite)
+                                      probe_of)
 from ridge.runner.output import atomic_write_text, check_report_folder, report_folder, save_figure
 from ridge.problem.schema import ConfigError
 
@@ -63,6 +70,10 @@ ROOT = Path(__file__).resolve().parents[2]
 #: infinite layer stands for the clamped one (100x below the tightest solver bound, FEM's 1e-4)
 EXACT_END_LIMIT = 1e-6
 REFERENCE_SOLVERS = ("fem", "bem")
+#: finite strain: the reference's mesh is the finite-strain FEM's own refined this many times,
+#: and its bound this many times the two meshes' difference (module docstring)
+FINITE_REFINEMENT = 2.0
+FINITE_SAFETY = 3.0
 
 
 def solver_bound(solver: str, key: str) -> Tolerance:
@@ -88,7 +99,9 @@ class Reference:
     extra: dict = field(default_factory=dict)
 
     def bound(self, key: str) -> Tolerance | None:
-        return None if self.kind == "exact" else solver_bound(self.kind, key)
+        """The solver's gate bound (``None``: the exact solution, or a reference whose measured
+        bound is all in :attr:`extra`, the finite-strain FEM's refinement)."""
+        return solver_bound(self.kind, key) if self.kind in REFERENCE_SOLVERS else None
 
 
 @dataclass
@@ -412,13 +425,15 @@ def _case_raw(data: ResultData) -> dict:
                                                           "surface", "time")}
 
 
-def solver_reference(data: ResultData, solver: str, workdir: Path | None = None) -> Reference:
+def solver_reference(data: ResultData, solver: str, workdir: Path | None = None,
+                     sections: dict | None = None) -> Reference:
     """Our ``solver`` on the result's case (its probes and snapshot times, profiles sampled at
-    160 points per decade), aligned onto the result's times and points."""
+    160 points per decade), aligned onto the result's times and points; ``sections``: solver
+    sections added to the run (``[fem] kinematics``, ``[mesh]``)."""
     from ridge.runner.config import parse_config
     from ridge.runner.driver import run_single
 
-    raw = {**_case_raw(data), "solver": solver}
+    raw = {**_case_raw(data), "solver": solver, **(sections or {})}
     snaps = sorted(data.profiles) if data.case != "static" else []
     raw["output"] = {"probes": list(data.probes), "snapshots": snaps, "fields": False,
                      "points_per_decade": 160, "checkpoint_every": 0}
@@ -451,6 +466,30 @@ def solver_reference(data: ResultData, solver: str, workdir: Path | None = None)
                                            for k in PROFILE_FIELDS if k in prof}}
     name = {"fem": "ridge FEM", "bem": "ridge BEM"}[solver]
     return Reference(name, solver, history, profiles)
+
+
+def finite_reference(data: ResultData) -> Reference:
+    """Finite strain (module docstring): our finite-strain FEM on its mesh refined
+    :data:`FINITE_REFINEMENT` times, with :data:`FINITE_SAFETY` × its difference from the run
+    on the FEM's own mesh as the measured bound of every point (:attr:`Reference.extra`)."""
+    from ridge.meshes.defaults import legacy_resolved, refined
+    from ridge.meshes.options import MeshOptions
+
+    finite = {"fem": {"kinematics": "finite"}}
+    own = solver_reference(data, "fem", sections=finite)
+    mesh = refined(legacy_resolved(MeshOptions()), FINITE_REFINEMENT)
+    ref = solver_reference(data, "fem", sections={**finite, "mesh": mesh})
+    ref.kind = "fem-refined"
+    ref.name = f"ridge FEM, finite strain, mesh refined {FINITE_REFINEMENT:g}x"
+    ref.extra = {k: FINITE_SAFETY * v for k, v in pair_disagreement(ref, own).items()}
+    largest = ", ".join(f"{k} {float(np.nanmax(v)):.2g}" for k, v in ref.extra.items()
+                        if isinstance(k, str) and np.any(np.isfinite(v)))
+    ref.note = (f"our finite-strain FEM (incompressible neo-Hookean, the line force on the deformed "
+                f"surface: [finite] load = \"deformed\") on its mesh refined {FINITE_REFINEMENT:g}x; "
+                f"its error bound, added to the allowed difference of every point: "
+                f"{FINITE_SAFETY:g} x its difference from the FEM on its own mesh (largest: "
+                f"{largest})")
+    return ref
 
 
 #: how a case without exact solution and with unequal tensions is referenced
@@ -571,15 +610,27 @@ def verify(result, rtol: float | None = None, tolerances: str | Path | None = No
         check_report_folder(out)
     path = getattr(result, "path", result)
     data = load_result(path)
-    refuse_finite(data)
     _, per = load_tolerances(tolerances, None, None)
     notes = list(data.notes)
     refs: list[Reference] = []
+    finite = data.declared is not None and data.declared.kinematics == "finite"
+    if finite and data.declared.finite_load != "deformed":
+        raise ConfigError(f"{path}: [finite] load = {data.declared.finite_load!r}: the "
+                          "finite-strain case of the format is the line force on the deformed "
+                          "surface (\"deformed\"); compare two runs of this load with ridge compare")
+    if finite and with_:
+        raise ConfigError(f"--with {with_[0]}: a finite-strain result has one reference, our "
+                          "finite-strain FEM at two meshes (drop --with)")
     varying = _varying_surface(data.run_config)
     uniform = varying is None
-    applies, ratio = exact_applies(data) if uniform else (False, math.nan)
+    applies, ratio = exact_applies(data) if uniform and not finite else (False, math.nan)
     solvers = list(dict.fromkeys(with_))
-    if applies:
+    if finite:
+        refs.append(finite_reference(data))
+        notes.append("no exact solution for finite strain (kinematics = \"finite\"); reference: "
+                     + refs[-1].note)
+        solvers, uniform = [], True
+    elif applies:
         refs.append(exact_reference(data))
     elif not uniform:
         # unequal solid tensions or stiffnesses: no Fourier solution; the FEM and the BEM, each

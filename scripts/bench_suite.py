@@ -2,9 +2,10 @@
 
     python scripts/bench_suite.py [NAME ...]      -> results/suite/sensitivity.csv, .json, .png
 
-For every suite case with a reference, our exact run with one change is written into a folder
-declaring the suite's case (its run.toml) and checked by ``ridge verify`` (exit 0 pass, 1 a
-tolerance exceeded, 2 refused as cannot be right). The changes:
+For every suite case with a reference, our exact run with one change (a finite-strain case: our
+FEM on its own mesh, whose unchanged run is then the baseline of each change) is written into a
+folder declaring the suite's case (its run.toml) and checked by ``ridge verify`` (exit 0 pass, 1
+a tolerance exceeded, 2 refused as cannot be right). The changes:
 
 - ``G``, ``G1``, ``gamma``, ``m`` +1 % (``G1`` of a Prony solid: every arm's modulus; a power law
   and a poroelastic gel have none), and each of the case's own parameters (``SuiteCase.own``:
@@ -197,6 +198,13 @@ def sensitivity(c) -> list[dict]:
         r0, code0 = _verdict(_declared(c, ref_run, tmp / "res-none"))
         out.append({"change": "none (the reference itself)", "ratio": repr(r0),
                     "detected": "yes" if code0 else "no", "smallest": "—", "exit": code0})
+        if c.finite:   # the changed runs are our FEM on its own mesh, the reference a refined
+            # one: the change's effect is measured from the unchanged run on the same mesh
+            run = _run(c, base, tmp / "run-none")
+            r0, code = _verdict(_declared(c, run, tmp / "res-own"))
+            out.append({"change": "none (our FEM on its own mesh: the changes' baseline)",
+                        "ratio": repr(r0), "detected": "yes" if code else "no", "smallest": "—",
+                        "exit": code})
         for key in ("G", "G1", "gamma", "m", *c.own):
             cfg = _scaled(base, key, 1.01)
             if not cfg:

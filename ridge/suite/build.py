@@ -136,6 +136,21 @@ def _bounds(a: Path, b: Path, factor: float = 1.0) -> dict[str, dict]:
     return out
 
 
+def _digits_and_rule(bounds: dict, tolerances: dict) -> dict:
+    """The part of every reference.json that follows from its bounds and tolerances."""
+    return {
+        "digits": min((b["digits"] for b in bounds.values()), default=MAX_DIGITS),
+        # positions of flat extrema (x_min, x_max, peak_offset) carry sqrt of the error
+        "digits_of_values": min((b["digits"] for k, b in bounds.items() if k not in POSITIONS),
+                                default=MAX_DIGITS),
+        "written_digits": 17,
+        "tolerances": tolerances,
+        "tolerance_rule": "|value - reference| <= atol + rtol * scale; scale = |reference| "
+                          "in a history, the largest |reference| of the profile at that time "
+                          "in a profile (docs/format.md)",
+    }
+
+
 def _exact_method(run: Path) -> str:
     """What the exact reference is, in the reference run's own words (its ``solver_info``:
     the layer's transform and how its history is evaluated)."""
@@ -216,15 +231,7 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
             "reference": what,
             "error_bound": bounds,
             "error_bound_method": method,
-            "digits": min((b["digits"] for b in bounds.values()), default=MAX_DIGITS),
-            # positions of flat extrema (x_min, x_max, peak_offset) carry sqrt of the error
-            "digits_of_values": min((b["digits"] for k, b in bounds.items() if k not in POSITIONS),
-                                    default=MAX_DIGITS),
-            "written_digits": 17,
-            "tolerances": tolerances,
-            "tolerance_rule": "|value - reference| <= atol + rtol * scale; scale = |reference| "
-                              "in a history, the largest |reference| of the profile at that time "
-                              "in a profile (docs/format.md)",
+            **_digits_and_rule(bounds, tolerances),
             "provenance": (f"{c.pair[0].upper()} and {c.pair[1].upper()} agree to the error "
                            "bound above on this case; ridge verify checks a result against both, "
                            "each with its gate bound and their point-by-point disagreement"
@@ -286,14 +293,7 @@ def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
                                "conservative for every order >= 1; observed_order from the levels "
                                f"{levels}); relative to the column's largest magnitude"),
         "mesh_levels": list(c.mesh_levels),
-        "digits": min((b["digits"] for b in bounds.values()), default=MAX_DIGITS),
-        "digits_of_values": min((b["digits"] for k, b in bounds.items() if k not in POSITIONS),
-                                default=MAX_DIGITS),
-        "written_digits": 17,
-        "tolerances": tolerances,
-        "tolerance_rule": "|value - reference| <= atol + rtol * scale; scale = |reference| "
-                          "in a history, the largest |reference| of the profile at that time "
-                          "in a profile (docs/format.md)",
+        **_digits_and_rule(bounds, tolerances),
         "provenance": ("one code refined: our finite-strain FEM at three meshes; ridge verify "
                        "checks a finite-strain result against the same FEM on its mesh refined "
                        "2x, with 3x that run's difference from its own mesh added to every point "

@@ -37,7 +37,8 @@ import math
 
 __all__ = ["AUTO_KEYS", "SIZES", "STEPPED", "LEGACY", "physics_sizes", "for_config",
            "marches_in_steps",
-           "legacy_resolved", "stiffest_modulus", "sizes_used", "refined", "REFINED_KEYS"]
+           "legacy_resolved", "stiffest_modulus", "sizes_used", "refined", "REFINED_KEYS",
+           "finite_reference_base"]
 
 #: the size-law keys of :class:`ridge.meshes.options.MeshOptions` whose default 0 means "from the
 #: physics" (this module)
@@ -109,6 +110,25 @@ def refined(options, factor: float) -> dict:
     table = {k: getattr(options, k) for k in AUTO_KEYS}
     table.update({k: getattr(options, k) / factor for k in REFINED_KEYS})
     return table
+
+
+#: the finite-strain references' base mesh (ridge verify, the suite): the FEM's own sizes
+#: (:data:`LEGACY`) with a load zone of FINITE_LOAD_ZONE m at m/FINITE_LOAD_A. LEGACY has none:
+#: a Gaussian of width m = 1e-2 met elements of 6e-3 at 3m, where de Pascalis's profiles parted
+#: by 3 % in the slope between it and its 2x refinement (0.6 % with this zone, measured)
+FINITE_LOAD_ZONE = 3.0
+FINITE_LOAD_A = 5.0
+
+
+def finite_reference_base(m: float):
+    """The resolved base mesh of a finite-strain reference for a load of width ``m``."""
+    import dataclasses
+
+    from ridge.meshes.options import MeshOptions
+
+    base = legacy_resolved(MeshOptions())
+    h_load = max(m / FINITE_LOAD_A, base.h_min)
+    return dataclasses.replace(base, load_radius=FINITE_LOAD_ZONE * m, h_load=h_load)
 
 
 def physics_sizes(m: float, G_max: float, degree: int = 2, L: float = math.inf,

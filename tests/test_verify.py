@@ -495,12 +495,12 @@ FINITE = ["run", str(GROWTH), "--set", "solver=fem", "--set", "case=static", "--
 
 
 def test_finite_strain_is_verified_against_our_fem_on_a_refined_mesh(tmp_path, capsys):
-    """No exact solution and no second solver: the reference is our finite-strain FEM on its
-    mesh refined 2x, the bound 3x its difference from the FEM's own mesh (measured on this
-    case: 3.1e-6 of uy_max = 1e-4 relative, 4.3e-5 in the slope at 0.01). Our own run passes
-    (its largest diff/allowed 0.2, measured); the same run with u_y scaled by 1.005 — what a
-    1 % softer layer would roughly give at this load — fails in the heights; another
-    finite-strain load of a ridge run is refused in one line, and so is ``--with``."""
+    """No exact solution and no second solver: the reference is our finite-strain FEM on a
+    mesh with a load zone refined 2x, the bound 3x its difference from the unrefined one
+    (measured on this case: 3e-6 of uy_max = 1e-4 relative). Our own run (the FEM's default
+    mesh) passes; the same run with u_y scaled by 1.005 — what a 1 % softer layer would
+    roughly give at this load — fails in the heights; another finite-strain load of a ridge
+    run is refused in one line, and so is ``--with``."""
     import ridge
 
     out = tmp_path / "finite"

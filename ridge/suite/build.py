@@ -89,10 +89,9 @@ def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = No
         path_file = out.parent / f"{out.name}-path.csv"
         path_file.write_text(_path_csv(c))
     cfg = c.run_config(str(path_file) if path_file else None)
-    if level is not None:   # a finite-strain level: the FEM's own mesh refined `level` times
-        from ridge.meshes.defaults import legacy_resolved, refined as refined_mesh
-        from ridge.meshes.options import MeshOptions
-        cfg = {**cfg, "mesh": refined_mesh(legacy_resolved(MeshOptions()), level)}
+    if level is not None:   # a finite-strain level: the references' base mesh refined
+        from ridge.meshes.defaults import finite_reference_base, refined as refined_mesh
+        cfg = {**cfg, "mesh": refined_mesh(finite_reference_base(cfg["load"]["m"]), level)}
     elif solver:   # the other solver of a pair (no exact solution)
         cfg = {**cfg, "solver": solver}
     elif refined:
@@ -109,9 +108,8 @@ def _table(path: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
 
 
-def _bounds(a: Path, b: Path, factor: float = 1.0) -> dict[str, dict]:
-    """Per column of ``a``'s CSVs: ``factor`` × the largest |a − b|, and it relative to
-    max |b|."""
+def _bounds(a: Path, b: Path) -> dict[str, dict]:
+    """Per column of ``a``'s CSVs: the largest |a − b| and it relative to max |b|."""
     out = {}
     for name in ("history.csv", "profiles.csv"):
         if not (a / name).exists():
@@ -126,14 +124,19 @@ def _bounds(a: Path, b: Path, factor: float = 1.0) -> dict[str, dict]:
             both = np.isfinite(x) & np.isfinite(y)
             if not both.any():
                 continue
-            diff = factor * float(np.max(np.abs(x[both] - y[both])))
+            diff = float(np.max(np.abs(x[both] - y[both])))
             scale = float(np.max(np.abs(y[both])))
-            rel = diff / scale if scale > 0 else (0.0 if diff == 0 else math.inf)
-            digits = (MAX_DIGITS if rel <= 10.0 ** -MAX_DIGITS
-                      else max(0, int(math.floor(-math.log10(rel)))))
             key = col if name == "history.csv" else f"profile.{col}"
-            out[key] = {"abs": diff, "rel": rel, "digits": digits, "scale": scale}
+            out[key] = _bound(diff, scale)
     return out
+
+
+def _bound(diff: float, scale: float) -> dict:
+    """An absolute error bound with its relative size and significant digits."""
+    rel = diff / scale if scale > 0 else (0.0 if diff == 0 else math.inf)
+    digits = (MAX_DIGITS if rel <= 10.0 ** -MAX_DIGITS
+              else max(0, int(math.floor(-math.log10(rel)))))
+    return {"abs": diff, "rel": rel, "digits": digits, "scale": scale}
 
 
 def _digits_and_rule(bounds: dict, tolerances: dict) -> dict:
@@ -249,24 +252,33 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
 
 
 def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
-    """A finite-strain case: our FEM at :attr:`SuiteCase.mesh_levels`; the finest written, its
-    bound ``FINITE_SAFETY`` × its difference from the level before (the two-grid convergence
-    index at order one, ridge.verification.verifier), the observed order of each column from
-    the three levels beside it."""
+    """A finite-strain case: our FEM at the three :attr:`SuiteCase.mesh_levels`; the finest
+    written, its bound ``FINITE_SAFETY`` × its difference from the level before (the two-grid
+    convergence index at order one, ridge.verification.verifier) or, where the three levels
+    show slower convergence, larger (the comments below); the observed order beside it."""
     from ridge.runner.output import atomic_write_text
     from ridge.verification.format import default_tolerance
     from ridge.verification.verifier import FINITE_SAFETY
 
     runs = [_run(c, tmp / f"level-{f:g}", level=f) for f in c.mesh_levels]
-    base, before = runs[-1], runs[-2]
-    bounds = _bounds(base, before, FINITE_SAFETY)
-    if len(runs) >= 3:
-        coarse = _bounds(runs[-2], runs[-3])
-        for key, b in bounds.items():
-            d_fine, d_coarse = b["abs"] / FINITE_SAFETY, coarse.get(key, {}).get("abs", math.nan)
-            ratio = c.mesh_levels[-1] / c.mesh_levels[-2]
-            b["observed_order"] = (math.log(d_coarse / d_fine) / math.log(ratio)
-                                   if d_fine > 0 and d_coarse > 0 else None)
+    base = runs[-1]
+    fine, coarse = _bounds(base, runs[-2]), _bounds(runs[-2], runs[-3])
+    ratio = c.mesh_levels[-1] / c.mesh_levels[-2]
+    bounds = {}
+    for key, b in fine.items():
+        # the two-grid index at order one, FINITE_SAFETY |f4 − f2|, holds for every order ≥ 1;
+        # a column converging slower (observed 0 < p < 1) gets Richardson's estimate at its
+        # order, |f4 − f2|/(r^p − 1), if larger; one not converging (p ≤ 0) the larger step
+        d_fine, d_coarse = b["abs"], coarse.get(key, {}).get("abs", math.nan)
+        p = (math.log(d_coarse / d_fine) / math.log(ratio)
+             if d_fine > 0 and d_coarse > 0 else None)
+        if p is None or p >= 1.0:
+            diff = FINITE_SAFETY * d_fine
+        elif p > 0.0:
+            diff = max(FINITE_SAFETY, 1.0 / (ratio ** p - 1.0)) * d_fine
+        else:
+            diff = FINITE_SAFETY * max(d_fine, d_coarse)
+        bounds[key] = {**_bound(diff, b["scale"]), "observed_order": p}
     stage = tmp / "reference"
     stage.mkdir()
     for name in ("history.csv", "profiles.csv"):
@@ -284,19 +296,23 @@ def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
         "name": c.name, "title": c.title, "checks": c.checks, "format_version": 2,
         "config": c.run_config(),
         "reference": (f"our finite-strain FEM (incompressible neo-Hookean, Taylor–Hood P2–P1, the "
-                      f"line force on the deformed surface) on its mesh refined "
-                      f"{c.mesh_levels[-1]:g}x (no exact solution exists)"),
+                      f"line force on the deformed surface) on its mesh with a load zone (h = m/5 "
+                      f"within 3m) refined {c.mesh_levels[-1]:g}x (no exact solution exists)"),
         "error_bound": bounds,
         "error_bound_method": (f"{FINITE_SAFETY:g} x the largest difference between the FEM on its "
                                f"mesh refined {c.mesh_levels[-1]:g}x and {c.mesh_levels[-2]:g}x, per "
                                "column (Roache's two-grid convergence index at order one, "
                                "conservative for every order >= 1; observed_order from the levels "
-                               f"{levels}); relative to the column's largest magnitude"),
+                               f"{levels}); a column observed to converge slower (0 < p < 1): "
+                               "the difference / (2^p - 1) if larger; one not converging (p <= 0): "
+                               f"{FINITE_SAFETY:g} x the larger of its two differences; relative to "
+                               "the column's largest magnitude"),
         "mesh_levels": list(c.mesh_levels),
         **_digits_and_rule(bounds, tolerances),
         "provenance": ("one code refined: our finite-strain FEM at three meshes; ridge verify "
-                       "checks a finite-strain result against the same FEM on its mesh refined "
-                       "2x, with 3x that run's difference from its own mesh added to every point "
+                       "checks a finite-strain result against the same FEM on the same base mesh "
+                       "refined 2x, with 3x that run's difference from the base mesh added to "
+                       "every point "
                        "(tip_alpha and neumann_residual, this FEM's own extrapolation to the tip, "
                        "are not verified there; here their tolerance is their bound alone)"),
         "command": "python scripts/make_suite.py " + c.name,

@@ -30,8 +30,10 @@ MOVING_REFINED = {"panels_per_decade": 80, "nodes_per_panel": 20}
 #: the stick–slip path's slopes far from the line (x = ±1) keep 7 digits at MOVING_QUADRATURE
 #: (1.1e-8 against MOVING_REFINED): its reference is made at MOVING_REFINED, bounded by this
 STICK_SLIP_REFINED = {"panels_per_decade": 160, "nodes_per_panel": 24}
-#: the finite-strain references' meshes: the FEM's own, refined 2x and 4x (each size and
-#: grading divided; 9k, 34k, 134k DOFs; the last 16 s and 124 s for the two cases)
+#: the finite-strain references' meshes: the base with a load zone
+#: (ridge.meshes.defaults.finite_reference_base), refined 2x and 4x (each size and grading
+#: divided; 14k, 56k and about 220k DOFs at m = 1e-2; the three 215 s for de Pascalis's case on
+#: the quiet machine, 500 s for the moderate one under load)
 FINITE_LEVELS = (1.0, 2.0, 4.0)
 #: the refined twin of a reference run (its error bound, ridge.suite.build): twice the default
 #: panels per decade, 16 nodes per panel, the wavenumber cutoff 16/m

@@ -26,9 +26,10 @@ added to the allowed difference of every point, the pair's measured disagreement
 (:func:`pair_disagreement`); where the BEM cannot carry the case (axisymmetric, poroelastic) no
 such pair exists and the case is refused in one line. Finite strain (``kinematics = "finite"``)
 has no exact solution either, and no second solver of ours carries it: its reference is our
-finite-strain FEM on a mesh refined :data:`FINITE_REFINEMENT` times (every size and grading
-halved, :func:`ridge.meshes.defaults.refined`), and its error bound, added point by point,
-:data:`FINITE_SAFETY` times that run's difference from the FEM's own mesh (the
+finite-strain FEM on its mesh with a load zone (:func:`ridge.meshes.defaults.finite_reference_base`)
+refined :data:`FINITE_REFINEMENT` times (every size and grading halved,
+:func:`ridge.meshes.defaults.refined`), and its error bound, added point by point,
+:data:`FINITE_SAFETY` times that run's difference from the unrefined one (the
 grid-convergence index of a two-grid study at order one, Roache, *J. Fluids Eng.* 116, 405
 (1994), DOI 10.1115/1.2910291: conservative for every order ≥ 1; the suite's finite-strain
 cases measured orders 1.7–5 on three levels, `scripts/make_suite.py`). A driven line is refused
@@ -469,25 +470,27 @@ def solver_reference(data: ResultData, solver: str, workdir: Path | None = None,
 
 
 def finite_reference(data: ResultData) -> Reference:
-    """Finite strain (module docstring): our finite-strain FEM on its mesh refined
-    :data:`FINITE_REFINEMENT` times, with :data:`FINITE_SAFETY` × its difference from the run
-    on the FEM's own mesh as the measured bound of every point (:attr:`Reference.extra`)."""
-    from ridge.meshes.defaults import legacy_resolved, refined
-    from ridge.meshes.options import MeshOptions
+    """Finite strain (module docstring): our finite-strain FEM on its mesh with a load zone
+    (:func:`ridge.meshes.defaults.finite_reference_base`) refined :data:`FINITE_REFINEMENT`
+    times, with :data:`FINITE_SAFETY` × its difference from the run on that base mesh as the
+    measured bound of every point (:attr:`Reference.extra`)."""
+    from ridge.meshes.defaults import finite_reference_base, refined
 
     finite = {"fem": {"kinematics": "finite"}}
-    own = solver_reference(data, "fem", sections=finite)
-    mesh = refined(legacy_resolved(MeshOptions()), FINITE_REFINEMENT)
-    ref = solver_reference(data, "fem", sections={**finite, "mesh": mesh})
+    base = finite_reference_base(data.run_config.params.m)
+    own = solver_reference(data, "fem", sections={**finite, "mesh": refined(base, 1.0)})
+    ref = solver_reference(data, "fem", sections={**finite,
+                                                  "mesh": refined(base, FINITE_REFINEMENT)})
     ref.kind = "fem-refined"
     ref.name = f"ridge FEM, finite strain, mesh refined {FINITE_REFINEMENT:g}x"
     ref.extra = {k: FINITE_SAFETY * v for k, v in pair_disagreement(ref, own).items()}
     largest = ", ".join(f"{k} {float(np.nanmax(v)):.2g}" for k, v in ref.extra.items()
                         if isinstance(k, str) and np.any(np.isfinite(v)))
     ref.note = (f"our finite-strain FEM (incompressible neo-Hookean, the line force on the deformed "
-                f"surface: [finite] load = \"deformed\") on its mesh refined {FINITE_REFINEMENT:g}x; "
-                f"its error bound, added to the allowed difference of every point: "
-                f"{FINITE_SAFETY:g} x its difference from the FEM on its own mesh (largest: "
+                f"surface: [finite] load = \"deformed\") on its mesh with a load zone (h = m/5 within "
+                f"3m) refined {FINITE_REFINEMENT:g}x; its error bound, added to the allowed "
+                f"difference of every point: {FINITE_SAFETY:g} x its difference from the FEM on "
+                f"that mesh unrefined (largest: "
                 f"{largest})")
     return ref
 

@@ -3,7 +3,8 @@
     python scripts/bench_suite.py [NAME ...]      -> results/suite/sensitivity.csv, .json, .png
 
 For every suite case with a reference, our exact run with one change (a finite-strain case: our
-FEM on its own mesh, whose unchanged run is then the baseline of each change) is written into a
+FEM on the references' base mesh, whose unchanged run is then the baseline of each change) is
+written into a
 folder declaring the suite's case (its run.toml) and checked by ``ridge verify`` (exit 0 pass, 1
 a tolerance exceeded, 2 refused as cannot be right). The changes:
 
@@ -90,6 +91,10 @@ def _scaled(cfg: dict, key: str, factor: float) -> dict:
 def _run(c, cfg, out: Path) -> Path:
     import ridge
 
+    if c.finite:   # the references' base mesh: the FEM's own default misses de Pascalis's
+        # case (its profile slope at 3m ~3 % off, 4.9x what verify allows: measured)
+        from ridge.meshes.defaults import finite_reference_base, refined
+        cfg = {**cfg, "mesh": refined(finite_reference_base(cfg["load"]["m"]), 1.0)}
     if c.path:
         p = out.parent / f"{out.name}-path.csv"
         p.write_text(build._path_csv(c))
@@ -202,7 +207,7 @@ def sensitivity(c) -> list[dict]:
             # one: the change's effect is measured from the unchanged run on the same mesh
             run = _run(c, base, tmp / "run-none")
             r0, code = _verdict(_declared(c, run, tmp / "res-own"))
-            out.append({"change": "none (our FEM on its own mesh: the changes' baseline)",
+            out.append({"change": "none (our FEM on the base mesh: the changes' baseline)",
                         "ratio": repr(r0), "detected": "yes" if code else "no", "smallest": "—",
                         "exit": code})
         for key in ("G", "G1", "gamma", "m", *c.own):

@@ -120,13 +120,13 @@ FINITE_LOAD_ZONE = 3.0
 FINITE_LOAD_A = 5.0
 
 
-def finite_reference_base(m: float):
-    """The resolved base mesh of a finite-strain reference for a load of width ``m``."""
+def finite_reference_base(options, m: float):
+    """The resolved base mesh of a finite-strain reference for a load of width ``m``, from
+    the default ``options`` (``MeshOptions()``; passed in: :mod:`ridge.meshes.options` imports
+    this module)."""
     import dataclasses
 
-    from ridge.meshes.options import MeshOptions
-
-    base = legacy_resolved(MeshOptions())
+    base = legacy_resolved(options)
     h_load = max(m / FINITE_LOAD_A, base.h_min)
     return dataclasses.replace(base, load_radius=FINITE_LOAD_ZONE * m, h_load=h_load)
 

@@ -94,7 +94,8 @@ def _run(c, cfg, out: Path) -> Path:
     if c.finite:   # the references' base mesh: the FEM's own default misses de Pascalis's
         # case (its profile slope at 3m ~3 % off, 4.9x what verify allows: measured)
         from ridge.meshes.defaults import finite_reference_base, refined
-        cfg = {**cfg, "mesh": refined(finite_reference_base(cfg["load"]["m"]), 1.0)}
+        from ridge.meshes.options import MeshOptions
+        cfg = {**cfg, "mesh": refined(finite_reference_base(MeshOptions(), cfg["load"]["m"]), 1.0)}
     if c.path:
         p = out.parent / f"{out.name}-path.csv"
         p.write_text(build._path_csv(c))

@@ -91,7 +91,9 @@ def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = No
     cfg = c.run_config(str(path_file) if path_file else None)
     if level is not None:   # a finite-strain level: the references' base mesh refined
         from ridge.meshes.defaults import finite_reference_base, refined as refined_mesh
-        cfg = {**cfg, "mesh": refined_mesh(finite_reference_base(cfg["load"]["m"]), level)}
+        from ridge.meshes.options import MeshOptions
+        base = finite_reference_base(MeshOptions(), cfg["load"]["m"])
+        cfg = {**cfg, "mesh": refined_mesh(base, level)}
     elif solver:   # the other solver of a pair (no exact solution)
         cfg = {**cfg, "solver": solver}
     elif refined:

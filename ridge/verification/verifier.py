@@ -475,9 +475,10 @@ def finite_reference(data: ResultData) -> Reference:
     times, with :data:`FINITE_SAFETY` × its difference from the run on that base mesh as the
     measured bound of every point (:attr:`Reference.extra`)."""
     from ridge.meshes.defaults import finite_reference_base, refined
+    from ridge.meshes.options import MeshOptions
 
     finite = {"fem": {"kinematics": "finite"}}
-    base = finite_reference_base(data.run_config.params.m)
+    base = finite_reference_base(MeshOptions(), data.run_config.params.m)
     own = solver_reference(data, "fem", sections={**finite, "mesh": refined(base, 1.0)})
     ref = solver_reference(data, "fem", sections={**finite,
                                                   "mesh": refined(base, FINITE_REFINEMENT)})

@@ -178,7 +178,6 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
     """Write the reference folder of case ``c`` to ``out`` (default its committed place,
     :data:`DATA`/name), replacing it whole: two exact runs (default and refined quadrature),
     the default one's CSVs with the measured error bound. Seconds per case."""
-    from ridge.runner.output import atomic_write_text
     from ridge.verification.format import default_tolerance
 
     c = case(c) if isinstance(c, str) else c
@@ -202,14 +201,7 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
                                   "its layer, or the exact solution is not its reference")
         fine = _run(c, tmp / "refined", refined=True, solver=c.pair[1] if c.pair else None)
         bounds = _bounds(base, fine)
-        stage = tmp / "reference"
-        stage.mkdir()
-        for name in ("history.csv", "profiles.csv"):
-            if (base / name).exists():
-                shutil.copy(base / name, stage / name)
-        atomic_write_text(stage / "run.toml", _case_file(c))
-        if c.path:
-            atomic_write_text(stage / "path.csv", _path_csv(c))
+        stage = _stage(c, base, tmp)
         tolerances = {}
         for key in bounds:
             r, a = default_tolerance(key)
@@ -253,12 +245,26 @@ def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
     return out
 
 
+def _stage(c: SuiteCase, base: Path, tmp: Path) -> Path:
+    """A reference folder being made: the run ``base``'s CSVs, the case file (and path)."""
+    from ridge.runner.output import atomic_write_text
+
+    stage = tmp / "reference"
+    stage.mkdir()
+    for name in ("history.csv", "profiles.csv"):
+        if (base / name).exists():
+            shutil.copy(base / name, stage / name)
+    atomic_write_text(stage / "run.toml", _case_file(c))
+    if c.path:
+        atomic_write_text(stage / "path.csv", _path_csv(c))
+    return stage
+
+
 def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
     """A finite-strain case: our FEM at the three :attr:`SuiteCase.mesh_levels`; the finest
     written, its bound ``FINITE_SAFETY`` × its difference from the level before (the two-grid
     convergence index at order one, ridge.verification.verifier) or, where the three levels
     show slower convergence, larger (the comments below); the observed order beside it."""
-    from ridge.runner.output import atomic_write_text
     from ridge.verification.format import default_tolerance
     from ridge.verification.verifier import FINITE_SAFETY
 
@@ -281,12 +287,7 @@ def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
         else:
             diff = FINITE_SAFETY * max(d_fine, d_coarse)
         bounds[key] = {**_bound(diff, b["scale"]), "observed_order": p}
-    stage = tmp / "reference"
-    stage.mkdir()
-    for name in ("history.csv", "profiles.csv"):
-        if (base / name).exists():
-            shutil.copy(base / name, stage / name)
-    atomic_write_text(stage / "run.toml", _case_file(c))
+    stage = _stage(c, base, tmp)
     from ridge.problem.columns import SOLVER_COLUMNS
 
     tolerances = {}

@@ -32,8 +32,8 @@ MOVING_REFINED = {"panels_per_decade": 80, "nodes_per_panel": 20}
 STICK_SLIP_REFINED = {"panels_per_decade": 160, "nodes_per_panel": 24}
 #: the finite-strain references' meshes: the base with a load zone
 #: (ridge.meshes.defaults.finite_reference_base), refined 2x and 4x (each size and grading
-#: divided; 14k, 56k and about 220k DOFs at m = 1e-2; the three 215 s for de Pascalis's case on
-#: the quiet machine, 500 s for the moderate one under load)
+#: divided; 14k, 56k and about 220k DOFs at m = 1e-2; the three 40 s for the moderate case and
+#: 215 s for de Pascalis's on the quiet machine)
 FINITE_LEVELS = (1.0, 2.0, 4.0)
 #: the refined twin of a reference run (its error bound, ridge.suite.build): twice the default
 #: panels per decade, 16 nodes per panel, the wavenumber cutoff 16/m

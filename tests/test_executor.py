@@ -285,31 +285,53 @@ def test_a_cluster_without_workers_ends_the_study_in_one_line(tmp_path, monkeypa
     assert (tmp_path / "sw" / "study.json").is_file() and not (tmp_path / "sw" / "sweep.csv").exists()
 
 
-def test_a_worker_gives_a_run_s_freed_memory_back():
-    """``release_heap`` (run after every run on a worker): 195 MB freed in a thread's arena but
-    held by glibc (2000 blocks of 100 KB, below the mmap threshold, the last one kept so the
-    arena cannot shrink from its top) go back to the system. Measured: 243 MB resident before,
-    48 after, 48 at the start; the bound, within 60 MB of the start, fails if nothing is
+def _churn(keep: list) -> None:
+    """195 MB freed but held by glibc: 2000 blocks of 100 KB, below the mmap threshold, the
+    last one kept so the arena cannot shrink from its top."""
+    blocks = [bytearray(b"\x01") * (100 << 10) for _ in range(2000)]
+    keep.append(blocks[-1])
+    del blocks
+
+
+def test_a_worker_with_arenas_per_thread_gives_a_run_s_freed_memory_back(monkeypatch):
+    """A worker whose task thread has its own arena (no ``MALLOC_ARENA_MAX=1``: a cluster this
+    package did not start) calls ``release_heap`` after every run: the 195 MB of
+    :func:`_churn` in a thread go back to the system. Measured: 243 MB resident before, 48
+    after, 48 at the start; the bound, within 60 MB of the start, fails if nothing is
     released (about 195 MB above it)."""
     import threading
 
     from ridge.runner.executor import _worker_facts
 
+    monkeypatch.delenv("MALLOC_ARENA_MAX", raising=False)
     start = _worker_facts(True)["rss_mb"]
     keep = []
-
-    def churn():
-        blocks = [bytearray(b"\x01") * (100 << 10) for _ in range(2000)]
-        keep.append(blocks[-1])
-        del blocks
-
-    thread = threading.Thread(target=churn)
+    thread = threading.Thread(target=_churn, args=(keep,))
     thread.start()
     thread.join()
     held = _worker_facts(False)["rss_mb"]
     released = _worker_facts(True)["rss_mb"]
     assert held - start > 150, (start, held)   # the test's premise: glibc held the memory
     assert released - start < 60, (start, held, released)
+
+
+def test_a_worker_in_one_arena_keeps_the_heap_for_the_next_run(monkeypatch):
+    """In one arena (the embedded cluster's workers) the worker keeps what a run freed, for the
+    next run to reuse (trimming it made each run fault it in again: ``_worker_facts``): the
+    same 195 MB stay resident (the bound fails if they are released, as above), and a second
+    churn reuses them instead of growing by as much again."""
+    from ridge.runner.executor import _worker_facts, release_heap
+
+    monkeypatch.setenv("MALLOC_ARENA_MAX", "1")
+    release_heap()
+    start = _worker_facts(True)["rss_mb"]
+    keep = []
+    _churn(keep)
+    kept = _worker_facts(True)["rss_mb"]
+    _churn(keep)
+    again = _worker_facts(True)["rss_mb"]
+    assert kept - start > 150, (start, kept)
+    assert again - kept < 30, (start, kept, again)
 
 
 def _environ():

@@ -57,7 +57,7 @@ from ridge.runner.config import RunConfig
 from ridge.runner.solvers import SolverError
 
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
-           "ClusterLost", "NO_WORKERS_S", "release_heap",
+           "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena",
            "check_workers"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
@@ -108,8 +108,9 @@ def release_heap() -> bool:
     https://distributed.dask.org/en/stable/worker-memory.html#memory-not-released-back-to-the-os).
     A run's MUMPS factors and meshes are freed by then (the FEM's ``close``) but glibc keeps the
     pages, in a Dask worker in the arenas of its task threads: measured with
-    ``scripts/bench_dask.py --set mesh.rate=0.1``, a worker grew 690 -> 1160 MB over four runs
-    without it. False where there is no glibc (the collection alone)."""
+    ``scripts/bench_dask.py --set mesh.rate=0.1``, a worker with an arena per thread grew
+    690 -> 1160 MB over four runs without it (a worker in one arena does not grow and does not
+    call it: :func:`_worker_facts`). False where there is no glibc (the collection alone)."""
     gc.collect()
     try:
         import ctypes
@@ -120,10 +121,21 @@ def release_heap() -> bool:
         return False
 
 
+def one_arena() -> bool:
+    """Whether glibc serves every thread of this process from one arena (``MALLOC_ARENA_MAX=1``
+    in the environment it started with: the embedded cluster's workers)."""
+    return os.environ.get("MALLOC_ARENA_MAX") == "1"
+
+
 def _worker_facts(worker: bool = False) -> dict:
-    """Where the run ran and the process's resident memory after it; a Dask worker first gives
-    the run's freed memory back (:func:`release_heap`: it holds no run between runs)."""
-    release_heap() if worker else gc.collect()
+    """Where the run ran and the process's resident memory after it. A Dask worker whose task
+    threads have arenas of their own first gives the run's freed memory back
+    (:func:`release_heap`); in one arena (:func:`one_arena`) the next run reuses the heap the
+    last one freed and the worker keeps it: its resident memory is flat at one run's peak
+    (scripts/bench_dask.py, ``mesh.rate=0.1``: 911 -> 914 MB over eight runs), and giving it
+    back made every run fault it in again (1.06 million page faults, 4.2 s of system time over
+    those eight runs of 40 s, against 23 thousand and 0.4 s kept)."""
+    release_heap() if worker and not one_arena() else gc.collect()
     facts = {"pid": os.getpid(), "host": os.uname().nodename}
     try:
         with open("/proc/self/statm") as fh:  # resident pages (Linux); psutil is not needed

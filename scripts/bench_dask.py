@@ -14,10 +14,12 @@ process (its imports, and the parallel one the start and stop of its cluster, in
 serial and parallel alternating ``--repeats`` times (a shared machine's load drifts).
 Reported: the wall times, the speed-up of the medians (issue 31's target: >= 1.7x on 2
 workers on this 2-core machine), whether every ``history.csv`` is byte-identical between the
-two, the resident memory of each worker process after each of its runs (one more parallel
-sweep through :class:`ridge.runner.executor.Executor`, which returns it after the worker
-gave the run's freed memory back, :func:`ridge.runner.executor.release_heap`: flat means the
-FEM frees what it allocates) and the load average before and after (``os.getloadavg``).
+two, the memory of each worker process after each of its runs (one more parallel sweep
+through :class:`ridge.runner.executor.Executor`, which returns it): the C heap still allocated
+(``heap_mb``, glibc's ``mallinfo2``: flat means the FEM frees what it allocates) and the
+resident size (``rss_mb``: the embedded cluster's workers, in one glibc arena, keep the heap a
+run freed for the next, so it rises to the largest run's high-water mark and stays there) — and
+the load average before and after (``os.getloadavg``).
 
 The fixed cost of a process cluster (about 2 s here: importing ``distributed``, starting the
 scheduler and two worker processes, each importing DOLFINx, and closing them) is a large part of
@@ -108,11 +110,20 @@ def main(argv=None) -> int:
         parallel = Executor(args.workers).map(tasks, desc="memory", progress=False)
     load1 = os.getloadavg()
     by_worker: dict[int, list[float]] = {}
-    rows = ["point,pid,rss_mb,wall_s"]
+    heap_by_worker: dict[int, list[float]] = {}
+    rows = ["point,pid,rss_mb,heap_mb,wall_s"]
     for o in parallel:
         rows.append(f"{o.name},{o.worker.get('pid')},{o.worker.get('rss_mb', 0):.1f},"
+                    f"{o.worker.get('heap_mb', float('nan')):.1f},"
                     f"{(o.summary or {}).get('wall_seconds', float('nan')):.3f}")
         by_worker.setdefault(o.worker.get("pid"), []).append(o.worker.get("rss_mb", 0.0))
+        heap_by_worker.setdefault(o.worker.get("pid"), []).append(
+            o.worker.get("heap_mb", float("nan")))
+
+    def growth(per_worker):
+        return {str(k): ((v[-1] - v[0]) / (len(v) - 1) if len(v) > 1 else None)
+                for k, v in per_worker.items()}
+
     speedup = statistics.median(serial_s) / statistics.median(parallel_s)
     result = {
         "sweep": {"config": "configs/fem_growth.toml", "t_end": args.t_end, "points": args.points,
@@ -125,8 +136,9 @@ def main(argv=None) -> int:
         "statuses": sorted({o.status for o in parallel}),
         "history_identical": all(identical),
         "rss_mb_by_worker": {str(k): v for k, v in by_worker.items()},
-        "rss_growth_mb_per_run": {str(k): ((v[-1] - v[0]) / (len(v) - 1) if len(v) > 1 else None)
-                                  for k, v in by_worker.items()},
+        "rss_growth_mb_per_run": growth(by_worker),
+        "heap_mb_by_worker": {str(k): v for k, v in heap_by_worker.items()},
+        "heap_growth_mb_per_run": growth(heap_by_worker),
         "loadavg_before": load0, "loadavg_after": load1, "cpus": os.cpu_count(),
         "command": "OMP_NUM_THREADS=1 .venv/bin/python scripts/bench_dask.py "
                    + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -138,7 +150,8 @@ def main(argv=None) -> int:
     print(json.dumps({k: result[k] for k in ("serial_s", "parallel_s", "speedup_of_medians",
                                              "cluster_seconds", "median_run_wall_s",
                                              "history_identical", "statuses",
-                                             "rss_growth_mb_per_run", "loadavg_before",
+                                             "rss_growth_mb_per_run",
+                                             "heap_growth_mb_per_run", "loadavg_before",
                                              "loadavg_after")}, indent=1))
     return 0 if result["history_identical"] and result["statuses"] == ["ok"] else 1
 

@@ -315,6 +315,26 @@ def test_a_worker_with_arenas_per_thread_gives_a_run_s_freed_memory_back(monkeyp
     assert released - start < 60, (start, held, released)
 
 
+def test_the_heap_in_use_counts_what_is_allocated_and_not_what_glibc_keeps(monkeypatch):
+    """``heap_mb`` (glibc's ``mallinfo2``) rises by the 2000 blocks of 100 KB while they are
+    held (195 MB: within 10 MB) and falls back when they are freed, although glibc keeps the
+    pages resident (the one-arena worker's heap, next test): the worker's measure of what a
+    run did not free."""
+    from ridge.runner.executor import _worker_facts, heap_in_use_mb, release_heap
+
+    monkeypatch.setenv("MALLOC_ARENA_MAX", "1")
+    release_heap()
+    start = heap_in_use_mb()
+    blocks = [bytearray(b"\x01") * (100 << 10) for _ in range(2000)]
+    held = heap_in_use_mb()
+    keep = blocks[-1]
+    del blocks
+    facts = _worker_facts(True)
+    assert abs(held - start - 2000 * 100 / 1024) < 10, (start, held)
+    assert facts["heap_mb"] - start < 5, (start, held, facts)
+    assert facts["rss_mb"] > 0 and len(keep) == 100 << 10
+
+
 def test_a_worker_in_one_arena_keeps_the_heap_for_the_next_run(monkeypatch):
     """In one arena (the embedded cluster's workers) the worker keeps what a run freed, for the
     next run to reuse (trimming it made each run fault it in again: ``_worker_facts``): the
@@ -338,14 +358,21 @@ def _environ():
     return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS")}
 
 
-def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena():
+def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena(caplog):
     """One BLAS thread (Dask's default, which the byte-identical results rely on) and one glibc
-    arena (a run in a task thread's own arena measured 4-9 % slower; scripts/bench_dask.py)."""
+    arena (a run in a task thread's own arena measured 4-9 % slower; scripts/bench_dask.py).
+    And the session says nothing below an error where the root logger takes INFO (as after
+    ffcx's ``logging.basicConfig()``): its scheduler's start and close logged 30 INFO lines."""
+    import logging
+
     from ridge.runner.executor import Executor
 
     ex = Executor(2)
-    with ex.session():
+    with caplog.at_level(logging.INFO), ex.session():
         client, _ = ex._open
         seen = client.run(_environ)
+    chatter = [r.getMessage() for r in caplog.records
+               if r.name.startswith("distributed") and r.levelno < logging.ERROR]
+    assert chatter == []
     assert len(seen) == 2
     assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1"} for v in seen.values()), seen

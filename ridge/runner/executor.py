@@ -57,7 +57,7 @@ from ridge.runner.config import RunConfig
 from ridge.runner.solvers import SolverError
 
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
-           "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena",
+           "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
            "check_workers"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
@@ -88,8 +88,9 @@ class Task:
 @dataclass
 class Outcome:
     """What became of a :class:`Task`. ``summary`` is the run's ``summary.json`` when it wrote
-    one (``ok``, ``failed``); ``worker`` says where it ran: pid, host and the resident memory
-    of that process after the run (MB)."""
+    one (``ok``, ``failed``); ``worker`` says where it ran: pid, host, the resident memory of
+    that process after the run (``rss_mb``) and its C heap still allocated (``heap_mb``,
+    :func:`heap_in_use_mb`), in MB."""
     name: str
     status: str
     summary: dict | None = None
@@ -142,7 +143,31 @@ def _worker_facts(worker: bool = False) -> dict:
             facts["rss_mb"] = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
     except OSError:
         pass
+    heap = heap_in_use_mb()
+    if heap is not None:
+        facts["heap_mb"] = heap
     return facts
+
+
+def heap_in_use_mb() -> float | None:
+    """The memory this process's C heap holds allocated (glibc's ``mallinfo2``: ``uordblks``,
+    the bytes in use in the arenas, plus ``hblkhd``, the blocks mapped on their own), in MB:
+    what the runs so far have not freed, whatever glibc keeps for reuse (the resident size,
+    ``rss_mb``, counts that too). None without glibc 2.33's ``mallinfo2``."""
+    import ctypes
+
+    class Mallinfo2(ctypes.Structure):
+        _fields_ = [(name, ctypes.c_size_t) for name in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks",
+            "uordblks", "fordblks", "keepcost")]
+
+    try:
+        mallinfo2 = ctypes.CDLL("libc.so.6").mallinfo2
+    except (OSError, AttributeError):
+        return None
+    mallinfo2.restype = Mallinfo2
+    info = mallinfo2()
+    return (info.uordblks + info.hblkhd) / 2**20
 
 
 def _normal(config: RunConfig) -> dict:
@@ -246,15 +271,16 @@ class Executor:
         if not self.parallel or self._open is not None:
             yield self
             return
-        self._open = self._client()
-        try:
-            yield self
-        finally:
-            client, cluster = self._open
-            self._open = None
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        with _quiet_distributed():
+            self._open = self._client()
+            try:
+                yield self
+            finally:
+                client, cluster = self._open
+                self._open = None
+                client.close()
+                if cluster is not None:
+                    cluster.close()
 
     def map(self, tasks: list[Task], desc: str = "runs", progress: bool = True) -> list[Outcome]:
         """Every task's :class:`Outcome`, in the order of ``tasks``. KeyboardInterrupt stops
@@ -316,15 +342,8 @@ class Executor:
         return distributed.Client(cluster), cluster
 
     def _dask(self, tasks: list[Task], desc: str, progress: bool) -> list[Outcome]:
-        import logging
-
-        quiet = logging.getLogger("distributed")  # the embedded scheduler logs in this process
-        level = quiet.level
-        quiet.setLevel(logging.ERROR)
-        try:
+        with _quiet_distributed():
             return self._submit(tasks, desc, progress)
-        finally:
-            quiet.setLevel(level)
 
     def _submit(self, tasks: list[Task], desc: str, progress: bool) -> list[Outcome]:
         from ridge.runner.progress import RunCounter
@@ -364,6 +383,22 @@ class Executor:
                 if cluster is not None:
                     cluster.close()
         return outcomes
+
+
+@contextlib.contextmanager
+def _quiet_distributed():
+    """Within: the embedded scheduler, which logs in this process, says only its errors (its
+    INFO lines reached the terminal where something had configured the root logger, such as
+    ffcx's ``logging.basicConfig()`` at its import in a script that also runs a solver)."""
+    import logging
+
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        quiet.setLevel(level)
 
 
 def _as_completed(client, futures: list, total: int):

@@ -354,6 +354,22 @@ def test_a_worker_in_one_arena_keeps_the_heap_for_the_next_run(monkeypatch):
     assert again - kept < 30, (start, kept, again)
 
 
+def test_a_worker_in_one_arena_gives_back_what_it_would_keep_beyond_its_bound(monkeypatch):
+    """Beyond ``KEEP_FREED_MB`` of freed heap the one-arena worker gives it back: with the
+    bound at 100 MB, the 195 MB freed by :func:`_churn` are released (within 60 MB of the
+    start; the bound fails if they stay, as in the test before)."""
+    import ridge.runner.executor as executor
+
+    monkeypatch.setenv("MALLOC_ARENA_MAX", "1")
+    monkeypatch.setattr(executor, "KEEP_FREED_MB", 100.0)
+    executor.release_heap()
+    start = executor._worker_facts(True)["rss_mb"]
+    keep = []
+    _churn(keep)
+    released = executor._worker_facts(True)["rss_mb"]
+    assert released - start < 60, (start, released)
+
+
 def _environ():
     return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS")}
 

@@ -58,6 +58,7 @@ from ridge.runner.solvers import SolverError
 
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
            "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
+           "heap_freed_mb", "KEEP_FREED_MB",
            "check_workers"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
@@ -128,32 +129,47 @@ def one_arena() -> bool:
     return os.environ.get("MALLOC_ARENA_MAX") == "1"
 
 
-def _worker_facts(worker: bool = False) -> dict:
-    """Where the run ran and the process's resident memory after it. A Dask worker whose task
-    threads have arenas of their own first gives the run's freed memory back
-    (:func:`release_heap`); in one arena (:func:`one_arena`) the next run reuses the heap the
-    last one freed and the worker keeps it: its resident memory is flat at one run's peak
-    (scripts/bench_dask.py, ``mesh.rate=0.1``: 911 -> 914 MB over eight runs), and giving it
-    back made every run fault it in again (1.06 million page faults, 4.2 s of system time over
-    those eight runs of 40 s, against 23 thousand and 0.4 s kept)."""
-    release_heap() if worker and not one_arena() else gc.collect()
-    facts = {"pid": os.getpid(), "host": os.uname().nodename}
+#: the freed heap (:func:`heap_freed_mb`, MB) a one-arena worker keeps for its next run; above
+#: it the worker gives it back (:func:`_worker_facts`)
+KEEP_FREED_MB = 1024.0
+
+
+def _resident_mb() -> float | None:
     try:
         with open("/proc/self/statm") as fh:  # resident pages (Linux); psutil is not needed
-            facts["rss_mb"] = int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
     except OSError:
-        pass
+        return None
+
+
+def _worker_facts(worker: bool = False) -> dict:
+    """Where the run ran and the process's memory after it: resident (``rss_mb``) and the C
+    heap still allocated (``heap_mb``). A Dask worker whose task threads have arenas of their
+    own first gives the run's freed memory back (:func:`release_heap`). In one arena
+    (:func:`one_arena`) the next run reuses the heap the last one freed, and giving it back
+    made every run fault it in again (``mesh.rate=0.1``, one worker, eight runs of 5 s: 1.06
+    million page faults and 4.2 s of system time, against 23 thousand and 0.4 s kept; the sweep
+    5-8 % faster): the worker keeps up to :data:`KEEP_FREED_MB` of it. Beyond that it gives
+    it back — kept, glibc's heap fragmented and grew (``mesh.rate=0.05``: resident 2.5 -> 3.6
+    GB over four runs, 31 MB allocated after each), where the faults cost nothing measurable."""
+    if worker:
+        freed = heap_freed_mb()
+        keep = one_arena() and freed is not None and freed <= KEEP_FREED_MB
+        release_heap() if not keep else gc.collect()
+    else:
+        gc.collect()
+    facts = {"pid": os.getpid(), "host": os.uname().nodename}
+    rss = _resident_mb()
+    if rss is not None:
+        facts["rss_mb"] = rss
     heap = heap_in_use_mb()
     if heap is not None:
         facts["heap_mb"] = heap
     return facts
 
 
-def heap_in_use_mb() -> float | None:
-    """The memory this process's C heap holds allocated (glibc's ``mallinfo2``: ``uordblks``,
-    the bytes in use in the arenas, plus ``hblkhd``, the blocks mapped on their own), in MB:
-    what the runs so far have not freed, whatever glibc keeps for reuse (the resident size,
-    ``rss_mb``, counts that too). None without glibc 2.33's ``mallinfo2``."""
+def _mallinfo():
+    """glibc's ``mallinfo2()`` (glibc 2.33+), or None."""
     import ctypes
 
     class Mallinfo2(ctypes.Structure):
@@ -166,8 +182,23 @@ def heap_in_use_mb() -> float | None:
     except (OSError, AttributeError):
         return None
     mallinfo2.restype = Mallinfo2
-    info = mallinfo2()
-    return (info.uordblks + info.hblkhd) / 2**20
+    return mallinfo2()
+
+
+def heap_in_use_mb() -> float | None:
+    """The memory this process's C heap holds allocated (glibc's ``mallinfo2``: ``uordblks``,
+    the bytes in use in the arenas, plus ``hblkhd``, the blocks mapped on their own), in MB:
+    what the runs so far have not freed, whatever glibc keeps for reuse (the resident size,
+    ``rss_mb``, counts that too). None without glibc 2.33's ``mallinfo2``."""
+    info = _mallinfo()
+    return None if info is None else (info.uordblks + info.hblkhd) / 2**20
+
+
+def heap_freed_mb() -> float | None:
+    """The freed memory glibc keeps in this process's arenas for reuse (``mallinfo2``'s
+    ``fordblks``), in MB; None without ``mallinfo2``."""
+    info = _mallinfo()
+    return None if info is None else info.fordblks / 2**20
 
 
 def _normal(config: RunConfig) -> dict:

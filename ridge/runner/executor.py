@@ -43,6 +43,7 @@ setting).
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import json
 import os
@@ -168,8 +169,9 @@ def _worker_facts(worker: bool = False) -> dict:
     return facts
 
 
-def _mallinfo():
-    """glibc's ``mallinfo2()`` (glibc 2.33+), or None."""
+@functools.lru_cache(maxsize=None)
+def _mallinfo2():
+    """glibc's ``mallinfo2`` (glibc 2.33+) with its result type, looked up once; None without."""
     import ctypes
 
     class Mallinfo2(ctypes.Structure):
@@ -182,7 +184,13 @@ def _mallinfo():
     except (OSError, AttributeError):
         return None
     mallinfo2.restype = Mallinfo2
-    return mallinfo2()
+    return mallinfo2
+
+
+def _mallinfo():
+    """glibc's ``mallinfo2()`` now, or None."""
+    mallinfo2 = _mallinfo2()
+    return None if mallinfo2 is None else mallinfo2()
 
 
 def heap_in_use_mb() -> float | None:

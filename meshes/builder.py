@@ -11,6 +11,14 @@ imposed through a gmsh size callback (no size from points, curvature or boundary
 it is honoured the same way along the top line and in the bulk. ``Geometry.Tolerance`` is set
 far below ``h_min`` so that ``h_min`` down to ``1e−9`` works.
 
+A layered strip (``[mesh] top_h > 0``, a drained poroelastic top, docs/theory/poroelastic.md):
+the top over ``|x| ≤ top_extent`` gets two more corner points at ``±top_extent`` and its lines
+there are extruded into structured layers (:meth:`MeshOptions.top_layers`: the first ``top_h``
+thick, growing geometrically to ``top_depth``), so the boundary layer ``√(D t)`` is resolved
+across its thickness from the first step on, while the columns keep the top's own widths
+(:meth:`MeshOptions.top_size`: graded from the tip, widening with ``|x|``) — an isotropic mesh
+that thin along 20 H of top would need ~10⁶ cells.
+
 gmsh runs on rank 0 only; the file is cached in ``CACHE_DIR/<hash of the parameters>.msh``
 (and exported with meshio to ``.xdmf`` for ParaView); the other ranks wait at a barrier and
 receive their part of the mesh from dolfinx's distributor.
@@ -30,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ridge.problem.schema import ConfigError
+from ridge.problem.schema import ConfigError, number
 from ridge.runner.output import cache_dir
 
 from .options import MeshOptions
@@ -95,6 +103,41 @@ def cache_path(options: MeshOptions, L: float, directory: Path | None = None,
     return Path(directory or CACHE_DIR) / f"layer-{digest}.msh"
 
 
+def _layered_strip(gmsh, l_tops: list[int], X: float, depths: np.ndarray):
+    """Extrude the top's lines over ``|x| ≤ X`` down to ``−depths[-1]`` in one structured layer
+    per entry of ``depths`` (gmsh's ``extrude`` with ``numElements``/``heights``: each column
+    of the strip is the top's own element there, split in two triangles per layer). Returns
+    ``(rim, strips)``: the curve loop of the rest of the top boundary, right to left (the top
+    beyond ``X``, down the strip's right side, along its bottom, up its left side, the top
+    beyond ``−X``), and the strip's surfaces."""
+    geo = gmsh.model.geo
+    bottom = -float(depths[-1])
+    geo.synchronize()
+
+    def ends(t):   # the coordinates of a line's two end points, in its direction
+        return [gmsh.model.getValue(0, abs(q[1]), [])
+                for q in gmsh.model.getBoundary([(1, t)], combined=False)]
+
+    def at(t, x, y):   # the line t oriented to start at (x, y)
+        return t if np.allclose(ends(t)[0][:2], (x, y), atol=1e-12) else -t
+
+    xs = {t: (ends(t)[0][0], ends(t)[1][0]) for t in l_tops}   # right to left
+    inside = [t for t in l_tops if max(map(abs, xs[t])) <= X + 1e-12]
+    out = geo.extrude([(1, t) for t in inside], 0.0, bottom, 0.0,
+                      numElements=[1] * len(depths), heights=[float(y / depths[-1]) for y in depths])
+    geo.synchronize()
+    pieces = [out[4 * k:4 * k + 4] for k in range(len(inside))]   # copy, surface, two sides
+    sides = {abs(t) for piece in pieces for _, t in piece[2:]}
+    side = {sx: next(t for t in sides if any(np.allclose(e[:2], (sx, 0.0), atol=1e-12) for e in ends(t)))
+            for sx in (X, -X)}
+    rim = [t for t in l_tops if xs[t][0] >= X - 1e-12 and t not in inside]
+    rim.append(at(side[X], X, 0.0))
+    rim += [at(abs(piece[0][1]), xs[t][0], bottom) for piece, t in zip(pieces, inside)]
+    rim.append(at(side[-X], -X, bottom))
+    rim += [t for t in l_tops if xs[t][1] <= -X + 1e-12 and t not in inside]
+    return rim, [abs(piece[1][1]) for piece in pieces]
+
+
 def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False,
               centres=(0.0,), axis: bool = False) -> dict:
     """Mesh the layer with gmsh and write ``path`` (call on one rank only). Returns stats.
@@ -125,26 +168,33 @@ def build_msh(options: MeshOptions, L: float, path: Path, verbose: bool = False,
         cs = _centres(centres)
         if any(abs(c) >= half for c in cs):
             raise ConfigError(f"[load] contact points {cs} must lie inside (-L/2, L/2)")
+        X = options.top_extent if options.top_h else None
+        if axis and X:
+            raise ConfigError(f"[mesh] top_h = {number(options.top_h)}: the layered strip is "
+                              "plane strain only (the axisymmetric layer has no poroelastic "
+                              "model); allowed: 0")
         if axis:  # the left side is the axis r = 0; its top corner is the point 0 of cs
             if any(c < 0.0 for c in cs):
                 raise ConfigError(f"[load] contact points {cs} must lie in [0, L/2) (axisymmetric)")
             p_cs = [geo.addPoint(c, 0.0, 0.0) for c in reversed(cs) if c > 0.0]
             p_tl = geo.addPoint(0.0, 0.0, 0.0)
         else:
-            p_cs = [geo.addPoint(c, 0.0, 0.0) for c in reversed(cs)]   # right to left
+            xs = sorted({*cs, *((X, -X) if X else ())}, reverse=True)
+            p_cs = [geo.addPoint(c, 0.0, 0.0) for c in xs]   # right to left
             p_tl = geo.addPoint(-half, 0.0, 0.0)
         l_base = geo.addLine(p_bl, p_br)
         l_right = geo.addLine(p_br, p_tr)
         chain = [p_tr, *p_cs, p_tl]
         l_tops = [geo.addLine(a, b) for a, b in zip(chain[:-1], chain[1:])]
         l_left = geo.addLine(p_tl, p_bl)
-        loop = geo.addCurveLoop([l_base, l_right, *l_tops, l_left])
+        rim, layered = (list(l_tops), []) if not X else _layered_strip(gmsh, l_tops, X, options.top_layers())
+        loop = geo.addCurveLoop([l_base, l_right, *rim, l_left])
         surf = geo.addPlaneSurface([loop])
         geo.synchronize()
         sides = ((("ends", 1, [l_right]), ("axis", 1, [l_left])) if axis else
                  (("ends", 1, [l_left, l_right]),))
         for name, dim, ents in (("top", 1, l_tops), ("base", 1, [l_base]), *sides,
-                                ("layer", 2, [surf])):
+                                ("layer", 2, [surf, *layered])):
             gmsh.model.addPhysicalGroup(dim, ents, GROUPS[name])
             gmsh.model.setPhysicalName(dim, GROUPS[name], name)
 

@@ -73,13 +73,21 @@ class MeshOptions:
     refine_segment: tuple[float, ...] = setting(
         (0.0, 0.0), "[a, b] on the top: sizes grow with the distance to this segment instead of "
         "to the contact point (a moving line's path; derived from the path by ridge.fem.moving)")
-    top_h: float = setting(0.0, "size at the top surface of a layer graded with depth, "
-                           "h = top_h + top_rate (-y), over |x| <= top_extent (a poroelastic "
-                           "layer's drained boundary layer sqrt(D t)); 0: none",
-                           range=Range(0.0, 1.0))
-    top_rate: float = setting(0.25, "growth of the top layer's size with depth",
-                              range=Range(0.0, 2.0, open_lo=True))
-    top_extent: float = setting(3.0, "half-width |x| of the top layer", range=POSITIVE)
+    top_h: float = setting(0.0, "thickness of the first of the structured layers under the "
+                           "top over |x| <= top_extent (a drained poroelastic top's boundary "
+                           "layer sqrt(D t) at the first step: about sqrt(D dt_first)/3); 0: none",
+                           range=Range(0.0, 0.01))
+    top_rate: float = setting(0.4, "the layers' thicknesses grow by 1 + top_rate from one to the "
+                              "next, and the sizes under the layered strip by top_rate with depth",
+                              range=Range(0.05, 1.0))
+    top_depth: float = setting(0.25, "depth of the layered strip (the boundary layer at "
+                               "t ~ top_depth^2 D; the bulk under it is graded with depth)",
+                               range=Range(0.01, 0.9))
+    top_extent: float = setting(10.0, "half-width of the layered strip, |x| <= top_extent "
+                                "(must end inside the layer, < L/2)", range=POSITIVE)
+    top_spread: float = setting(0.1, "growth of the strip's column width with |x|: width "
+                                "top_h + top_rate top_depth + top_spread |x|, or the tip's "
+                                "grading where finer", range=Range(0.0, 1.0))
     max_cells: int = setting(100000, "refuse a mesh whose cell count, estimated from the size "
                              "law before gmsh runs, exceeds this (gmsh takes 42 s for the 17k "
                              "cells of L = 2000, superlinearly more for longer layers)",
@@ -167,11 +175,23 @@ class MeshOptions:
         far = np.minimum(h_e + self.rate * (d - r_e), self.h_max)
         return np.where(d <= r_l, load, np.where(d <= r_t, tip, np.where(d <= r_e, ec, far)))
 
+    def top_layers(self) -> np.ndarray:
+        """Depths of the layered strip's lines below the top, ``y_1 < … < y_n = top_depth``:
+        thicknesses ``top_h (1 + top_rate)^j`` (a geometric series), scaled so that the
+        last line is at ``top_depth`` (by a factor within ``(1 + top_rate)^{±1/2}``)."""
+        r = 1.0 + self.top_rate
+        n = max(1, round(math.log1p(self.top_rate * self.top_depth / self.top_h) / math.log(r)))
+        y = self.top_h * (r ** np.arange(1, n + 1) - 1.0) / self.top_rate
+        return y * (self.top_depth / y[-1])
+
     def top_size(self, x: float, y: float) -> float:
-        """The top layer's size at ``(x, y)`` (``inf`` outside it, or with ``top_h = 0``)."""
-        if not self.top_h or abs(x) > self.top_extent:
+        """The size the layered strip asks for at ``(x, y)`` (``inf`` without one, or beyond
+        ``|x| > top_extent``): ``top_h + top_rate max(−y, top_depth) + top_spread |x|`` — on
+        the top it sets the strip's column widths (the tip's grading is finer near the contact
+        points), under the strip the bulk graded with depth."""
+        if not self.top_h or abs(x) > self.top_extent + 1e-9:
             return math.inf
-        return self.top_h + self.top_rate * abs(y)
+        return self.top_h + self.top_rate * max(abs(y), self.top_depth) + self.top_spread * abs(x)
 
     def distance(self, x: float, y: float) -> float:
         """Distance of ``(x, y)`` to the refined segment ``[a, b] × {0}`` (the contact point
@@ -187,15 +207,25 @@ class MeshOptions:
         self._need_resolved()
         x = np.concatenate([[0.0], np.geomspace(self.h_min / 10, 0.5 * L, 400)])
         y = np.concatenate([[0.0], np.geomspace(self.h_min / 10, 1.0, 200)])
-        d = np.hypot(*np.meshgrid(x, y, indexing="ij"))
-        inv_area = 4.0 / (math.sqrt(3.0) * self.sizes(d) ** 2)
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        h = self.sizes(np.hypot(X, Y))
+        strip = None
+        if self.top_h:  # the layered strip: its own count; the bulk under it graded with depth
+            strip = (X <= self.top_extent) & (Y < self.top_depth)
+            under = (X <= self.top_extent) & ~strip
+            h = np.where(under, np.minimum(h, self.top_h + self.top_rate * Y + self.top_spread * X), h)
+        inv_area = 4.0 / (math.sqrt(3.0) * h ** 2)
+        if strip is not None:
+            inv_area = np.where(strip, 0.0, inv_area)
         # scipy's trapezoid (scipy 1.6+): numpy renamed its trapz in 2.0 and removed it in 2.4
         ends = 2.0 * float(trapezoid(trapezoid(inv_area, y, axis=1), x))  # both halves
         a, b = self.refine_segment   # the strip above the segment: sizes depend on y alone
         out = ends + (b - a) * float(trapezoid(inv_area[0], y))
-        if self.top_h:  # the top layer, counted on top of the rest (an upper bound)
-            h = np.minimum(self.top_h + self.top_rate * y, self.h_max)
-            out += 2.0 * self.top_extent * float(trapezoid(4.0 / (math.sqrt(3.0) * h ** 2), y))
+        if self.top_h:   # columns × layers × 2 triangles
+            widths = np.minimum(h[x <= self.top_extent, 0], self.top_h + self.top_rate * self.top_depth
+                                + self.top_spread * x[x <= self.top_extent])
+            cols = 2.0 * float(trapezoid(1.0 / widths, x[x <= self.top_extent]))   # both sides
+            out += 2.0 * len(self.top_layers()) * cols
         return out
 
     def key(self, L: float) -> dict:
@@ -210,7 +240,7 @@ class MeshOptions:
         if any(self.refine_segment):  # the moving line's path (fem/moving.py)
             key["refine_segment"] = list(self.refine_segment)
         if self.top_h:  # a top layer (a poroelastic layer's drained boundary layer)
-            key["top"] = [self.top_h, self.top_rate, self.top_extent]
+            key["top_strip"] = [self.top_h, self.top_rate, self.top_depth, self.top_extent, self.top_spread]
         return key
 
 
@@ -223,6 +253,7 @@ def check_against_load(options: MeshOptions, m: float, L: float, degree: int = 2
     - ``h_min > m/a_k`` (``a_k`` of the degree, :data:`ridge.meshes.defaults.SIZES`: 5 for P2, 3
       for P3): under-resolved load (the tip height and slope lose accuracy) -> warning;
     - ``h_max ≥ L/4``: too few elements along the layer -> error;
+    - a layered strip (``top_h > 0``) reaching the ends, ``top_extent ≥ L/2`` -> error;
     - more cells than ``max_cells``, estimated from the size law -> error (a long layer
       otherwise meshes for hours with no output: ``L = 1e5`` ran over 15 minutes).
     """
@@ -233,6 +264,9 @@ def check_against_load(options: MeshOptions, m: float, L: float, degree: int = 2
     if options.h_max >= L / 4:
         raise ConfigError(f"[mesh] h_max = {number(options.h_max)}: must be in (h_min, L/4) = "
                           f"({number(options.h_min)}, {number(L / 4)})")
+    if options.top_h and options.top_extent >= L / 2:
+        raise ConfigError(f"[mesh] top_extent = {number(options.top_extent)}: the layered strip "
+                          f"must end inside the layer, in (0, L/2) = (0, {number(L / 2)})")
     out = []
 
     a = SIZES.get(degree, SIZES[2])["a"]

@@ -16,7 +16,8 @@ t = 6).
 2. ``fem.csv``: the FEM's growth against the exact history, ν = 0, 0.3, 0.45, max over every
    step of |u_y(0)/exact − 1| and |slope(0.05)/exact − 1| (from 0⁺, and from t = 0.01 where the
    drained boundary layer √(Dt) = 0.1 is wider than the top's elements), on the default mesh
-   and on one with a top layer (``[mesh] top_h = 0.01, top_extent = 3``), and sealed on the
+   and on the layered drained top (``[mesh] top_h = 5e-5``, the strip's other keys at their
+   defaults, with ``[time] dt_first = 3e-8``: docs/theory/poroelastic.md), and sealed on the
    default mesh; its 0⁺ against the
    incompressible Taylor–Hood solve on the same mesh; its late state (t = 20) against its
    drained static solve; the wall times.
@@ -56,7 +57,8 @@ from ridge.time.timegrid import TimeGrid  # noqa: E402
 OUT = ROOT / "results" / "poroelastic"
 X = np.array([0.0, 0.05])
 NUS = (0.0, 0.3, 0.45)
-TOP_LAYER = ["mesh.top_h=0.01", "mesh.top_extent=3.0"]
+#: the layered drained top and its time grid's start (docs/theory/poroelastic.md, "Meshes")
+LAYERED_TOP = ["mesh.top_h=5e-5", "time.dt_first=3e-8"]
 HISTORY: list[dict] = []   # the FEM's error at every step (fem_history.csv)
 
 
@@ -146,7 +148,7 @@ def run_fem(sets):
 
 def fem_rows() -> list[dict]:
     rows = []
-    for mesh_name, mesh, top in (("default", [], "drained"), ("top layer", TOP_LAYER, "drained"),
+    for mesh_name, mesh, top in (("default", [], "drained"), ("layered top", LAYERED_TOP, "drained"),
                                  ("default", [], "sealed")):
         for nu in NUS:
             cfg, t, uy, sl, hist, info, mopts, wall = run_fem(poro(nu, top=top) + mesh)
@@ -157,7 +159,8 @@ def fem_rows() -> list[dict]:
             late = t >= 0.01
             same = [f"mesh.{k}={getattr(mopts, k)}" for k in
                     ("h_min", "rate", "h_max", "tip_rate", "tip_radius", "ec_rate", "ec_radius",
-                     "load_radius", "h_load", "top_h", "top_rate", "top_extent")]
+                     "load_radius", "h_load", "top_h", "top_rate", "top_depth", "top_extent",
+                     "top_spread")]
             _, _, inc_uy, _, inc_hist, _, _, _ = run_fem(['case="static"', "material.G=0.1",
                                                           "output.probes=[0.05, 1.0]"]
                                                          + [s for s in same if "top" not in s or mesh])

@@ -1,6 +1,7 @@
 """The graded gmsh mesh: size law honoured, contact node present, groups named, bad input."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -71,6 +72,42 @@ def test_groups_cover_the_boundary_and_the_cache_is_reused(tmp_path):
     _, (_, _, _, _, info2) = _build(tmp_path, h_min=1e-4, rate=0.5, h_max=0.5)
     assert info2["cached"] is True and info2["cells"] == info["cells"]
     assert (tmp_path / info["file"].split("/")[-1]).with_suffix(".xdmf").exists()
+
+
+def test_layered_strip_is_structured_layers_under_the_top(tmp_path):
+    """``[mesh] top_h``: over |x| <= top_extent every node down to top_depth lies on one of the
+    strip's lines y = 0, −y_1, …, −top_depth (the first top_h thick, growing by 1 + top_rate),
+    each line carries the top's own columns, the top still spans the layer without a gap, and
+    the cell estimate is within the tolerance of tests/test_reach.py's (measured 0.94)."""
+    kw = dict(top_h=1e-4, top_extent=3.0, top_spread=0.3, top_rate=0.6)
+    opts, (mesh, _, facets, groups, info) = _build(tmp_path, h_max=0.5, **kw)
+    depths = opts.top_layers()
+    assert depths[0] == pytest.approx(1e-4, rel=0.3) and depths[-1] == pytest.approx(opts.top_depth)
+    assert np.all(np.diff(depths) > 0) and np.allclose(np.diff(depths)[1:] / np.diff(depths)[:-1], 1.6)
+    x = mesh.geometry.x
+    inside = (np.abs(x[:, 0]) <= 3.0 + 1e-12) & (x[:, 1] >= -opts.top_depth - 1e-12)
+    lines = np.concatenate([[0.0], -depths])
+    gap = np.min(np.abs(x[inside, 1][:, None] - lines[None, :]), axis=1)
+    assert np.max(gap) < 1e-12
+    columns = [np.sum(inside & np.isclose(x[:, 1], y, atol=1e-12)) for y in lines]
+    assert len(set(columns)) == 1 and columns[0] > 20
+    mesh.topology.create_connectivity(1, 0)
+    f2v = mesh.topology.connectivity(1, 0)
+    top = facets.indices[facets.values == groups["top"]]
+    assert sum(abs(np.diff(x[f2v.links(f), 0])[0]) for f in top) == pytest.approx(50.0, rel=1e-12)
+    assert all(np.allclose(x[f2v.links(f), 1], 0.0) for f in top)
+    assert 0.75 < opts.estimated_cells(50.0) / info["cells"] < 1.33
+
+
+def test_layered_strip_refusals():
+    opts = MeshOptions(top_h=1e-4, top_extent=30.0).resolved(m=1e-4, G_max=100.1, degree=2)
+    with pytest.raises(ConfigError, match=r"top_extent = 30: .* \(0, L/2\) = \(0, 25\)"):
+        check_against_load(opts, 1e-4, 50.0)
+    from ridge.meshes.builder import build_msh
+
+    ok = MeshOptions(top_h=1e-4).resolved(m=1e-4, G_max=100.1, degree=2)
+    with pytest.raises(ConfigError, match="plane strain only"):
+        build_msh(ok, 50.0, Path("/nonexistent/never-written.msh"), axis=True)
 
 
 @pytest.mark.parametrize("raw, fragment", [

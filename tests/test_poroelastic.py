@@ -323,6 +323,23 @@ def test_fem_growth_follows_the_exact_history():
     assert abs(uy[0] / ex[0] - 1) < 1e-4
 
 
+def test_fem_layered_top_resolves_the_first_steps():
+    """A drained top's first steps need its boundary layer √(Dt) resolved across its thickness
+    (docs/theory/poroelastic.md, "Meshes"): with a layered strip (``[mesh] top_h``, here a
+    short, coarse one: 6 s) the FEM follows the exact history from the first step after 0⁺,
+    t = 1e-6 … 1e-3, within 2e-4 (measured 7.5e-5: the backward-Euler first step over the √t
+    start and the strip's columns; the same history on the default mesh is 1.3e-2 off: its top
+    elements drain at once)."""
+    strip = ["mesh.top_h=1e-4", "mesh.top_extent=3", "mesh.top_spread=0.3", "mesh.top_rate=0.6"]
+    cfg, x, hist, _ = _run_fem(PORO + MESH + strip + ["time.t_end=1e-3", "time.dt_first=1e-6",
+                                                      "time.steps_per_block=8"])
+    t = np.array([h[0] for h in hist])
+    uy = np.array([h[1].uy[h[1].at(0.0)] for h in hist])
+    ex = FourierLayer(cfg.params, material=cfg.material).fields(Case.GROWTH, t, [0.0])["uy"][:, 0]
+    assert t[1] == pytest.approx(1e-6) and len(t) > 50
+    assert np.max(np.abs(uy / ex - 1)) < 2e-4
+
+
 def test_fem_block_start_iterated_equals_factorised():
     """BDF2's block starts by GMRES on the block's factorisation: the same steps as their own
     factorisations, to the GMRES tolerance ([fem] block_start_rtol = 1e-12; 1e-9 relative)."""

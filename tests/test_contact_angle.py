@@ -52,7 +52,7 @@ def test_the_slope_law_through_three_angles_and_the_root():
 
 
 def test_a_slope_beyond_the_linear_theory_is_refused():
-    with pytest.raises(ConfigError, match=r"slope at the line is 0.75 .*allowed \|slope\| < 0.5"):
+    with pytest.raises(ConfigError, match=r"\[load\] gamma = 1.5: .*slope at the line is 0.75 .*allowed \|slope\| < 0.5"):
         apparent_angle(1.5, 1.0, SlopeLaw(0.75, 0.0, 0.0))
 
 

@@ -102,9 +102,9 @@ def apparent_angle(gamma: float, gamma_inside: float, law: SlopeLaw) -> float:
 
     phi = law(theta_y)
     if not abs(phi) < 0.5:
-        raise ConfigError(f"the solid's slope at the line is {phi:.3g} at Young's angle: beyond "
-                          "the linear theory's small slopes (allowed |slope| < 0.5); a softer "
-                          "layer or a larger gamma than the linear model carries")
+        raise ConfigError(f"[load] gamma = {number(gamma)}: the solid's slope at the line is "
+                          f"{phi:.3g} at Young's angle, beyond the linear theory's small slopes "
+                          "(allowed |slope| < 0.5: a smaller gamma or a stiffer layer)")
     width = 2.0 * math.degrees(abs(phi)) + 1.0
     lo, hi = max(theta_y - width, 1e-6), min(theta_y + width, 180.0 - 1e-6)
     return float(brentq(residual, lo, hi, xtol=1e-13, rtol=4 * np.finfo(float).eps))

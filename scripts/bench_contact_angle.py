@@ -26,8 +26,6 @@ axisymmetric, the relaxed modulus ``G`` (``ℓ = γs/G``), ``L = max(50, 2R + 24
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
 import sys
 import time
@@ -40,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 
 from ridge.cli import configure_logging  # noqa: E402
 from ridge.runner.contact_angle import apparent  # noqa: E402
-from ridge.runner.output import atomic_write_text, save_figure, write_study_json  # noqa: E402
+from ridge.runner.output import save_figure, write_rows_csv, write_study_json  # noqa: E402
 
 OUT = ROOT / "results" / "axisymmetric"
 MODULI = (0.01, 0.1, 1.0, 10.0, 100.0)
@@ -58,15 +56,6 @@ def drop(G: float, R: float, solver: str = "fourier", fourier: dict | None = Non
     if solver == "fourier":   # the first panel within 2/L (exact/options.py)
         raw["fourier"] = {"k_first": min(0.01, 1.0 / L), **(fourier or {})}
     return raw
-
-
-def write_csv(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.10g}" if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write_text(path, buf.getvalue())
 
 
 def exact_rows() -> list[dict]:
@@ -162,9 +151,9 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rows = exact_rows()
-    write_csv(OUT / "contact_angle.csv", rows)
+    write_rows_csv(OUT / "contact_angle.csv", rows)
     trans = transition(rows)
-    write_csv(OUT / "contact_angle_transition.csv", trans)
+    write_rows_csv(OUT / "contact_angle_transition.csv", trans)
     meta = {"command": " ".join(["scripts/bench_contact_angle.py", *sys.argv[1:]]),
             "moduli": MODULI, "radii": RADII, "refined_quadrature": REFINED,
             "exact_self_convergence_worst_deg": max(abs(r["refined_minus_default_deg"]) for r in rows),
@@ -172,7 +161,7 @@ def main():
     fem = []
     if not args.skip_fem:
         fem = fem_rows()
-        write_csv(OUT / "contact_angle_fem.csv", fem)
+        write_rows_csv(OUT / "contact_angle_fem.csv", fem)
         meta["fem_minus_exact_worst_deg"] = max(abs(r["fem_minus_exact_deg"]) for r in fem
                                                 if r["gamma_inside"] == 1.0)
     figure(rows, fem)

@@ -80,3 +80,25 @@ def test_provenance_names_one_commit(tmp_path, monkeypatch):
         probe.unlink()
     assert p["ridge_git"] == before
     assert p["versions"].get("ridge_git", p["ridge_git"]) == p["ridge_git"]
+
+
+def test_a_study_table_is_written_whole_with_its_floats_formatted(tmp_path, monkeypatch):
+    """write_rows_csv (the study scripts' tables): the header from the first row, floats in the
+    given format, other values as they are; written through a rename, so a failure leaves no
+    half-written table."""
+    import csv
+
+    from ridge.runner import output
+
+    path = tmp_path / "t.csv"
+    output.write_rows_csv(path, [{"R": 0.1, "name": "a", "n": 3}, {"R": 1 / 3, "name": "b", "n": 4}])
+    rows = list(csv.DictReader(path.open()))
+    assert rows == [{"R": "0.1", "name": "a", "n": "3"}, {"R": "0.3333333333", "name": "b", "n": "4"}]
+
+    def broken(*args, **kw):
+        raise OSError("disk full")
+    monkeypatch.setattr(output.os, "replace", broken)
+    with pytest.raises(OSError):
+        output.write_rows_csv(path, [{"R": 2.0}])
+    assert list(csv.DictReader(path.open()))[0]["R"] == "0.1"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]

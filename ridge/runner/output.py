@@ -28,7 +28,7 @@ from typing import Iterator
 
 from ridge.runner import mpi
 
-__all__ = ["atomic_write_text", "write_json", "write_study_json", "provenance", "save_figure", "CsvStream", "software_versions",
+__all__ = ["atomic_write_text", "write_rows_csv", "write_json", "write_study_json", "provenance", "save_figure", "CsvStream", "software_versions",
            "ridge_version", "git_commit", "fmt", "disk_full", "check_report_folder", "report_folder"]
 
 
@@ -58,6 +58,21 @@ def atomic_write_text(path: Path, text: str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_rows_csv(path: Path, rows: list[dict], float_format: str = "{:.10g}") -> None:
+    """A study's table (one dict per row, the first row's keys the columns) written atomically,
+    floats in ``float_format`` (the study scripts' CSVs)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (float_format.format(v) if isinstance(v, float) else v)
+                         for k, v in row.items()})
+    atomic_write_text(path, buf.getvalue())
 
 
 def disk_full(exc: BaseException) -> bool:

@@ -92,7 +92,7 @@ def test_a_study_table_is_written_whole_with_its_floats_formatted(tmp_path, monk
 
     path = tmp_path / "t.csv"
     output.write_rows_csv(path, [{"R": 0.1, "name": "a", "n": 3}, {"R": 1 / 3, "name": "b", "n": 4}])
-    rows = list(csv.DictReader(path.open()))
+    rows = list(csv.DictReader(path.read_text().splitlines()))
     assert rows == [{"R": "0.1", "name": "a", "n": "3"}, {"R": "0.3333333333", "name": "b", "n": "4"}]
 
     def broken(*args, **kw):
@@ -100,5 +100,5 @@ def test_a_study_table_is_written_whole_with_its_floats_formatted(tmp_path, monk
     monkeypatch.setattr(output.os, "replace", broken)
     with pytest.raises(OSError):
         output.write_rows_csv(path, [{"R": 2.0}])
-    assert list(csv.DictReader(path.open()))[0]["R"] == "0.1"
+    assert list(csv.DictReader(path.read_text().splitlines()))[0]["R"] == "0.1"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]

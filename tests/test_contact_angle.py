@@ -101,3 +101,13 @@ def test_fem_unequal_tensions_from_neumann_to_young():
         assert r["theta_young"] == pytest.approx(60.0)
         psi = (r["theta_apparent"] - 60.0) / (r["theta_neumann"] - 60.0)
         assert lo < psi < hi, (R, psi)
+
+
+def test_a_plane_drop_bem_against_exact():
+    """(1) holds for a plane drop too (its length, area and pressure γ sin θ/R): the BEM's angle
+    for R = 1 on G = 1 within 1e-3° of the exact one (measured 1.7e-4°: the BEM's slope at the
+    line)."""
+    raw = {"load": {"drop_R": 1.0}, "material": {"G": 1.0}}
+    e = apparent({**raw, "solver": "fourier"})["theta_apparent"]
+    b = apparent({**raw, "solver": "bem"})["theta_apparent"]
+    assert 85.0 < e < 90.0 and abs(b - e) < 1e-3

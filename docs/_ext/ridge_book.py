@@ -53,6 +53,7 @@ GALLERY = {
     "driven/constant_drive.png": "driven_constant_drive.png",
     "axisymmetric/ridge_height.png": "axisymmetric_ridge_height.png",
     "axisymmetric/large_R.png": "axisymmetric_large_R.png",
+    "axisymmetric/contact_angle.png": "axisymmetric_contact_angle.png",
     "poroelastic/findings.png": "poroelastic_findings.png",
     "bench/accuracy_cost.png": "bench_accuracy_cost.png",
     "modal/bench.png": "modal_bench.png",

@@ -111,3 +111,21 @@ def test_a_plane_drop_bem_against_exact():
     e = apparent({**raw, "solver": "fourier"})["theta_apparent"]
     b = apparent({**raw, "solver": "bem"})["theta_apparent"]
     assert 85.0 < e < 90.0 and abs(b - e) < 1e-3
+
+
+def test_the_committed_angles_are_todays():
+    """results/axisymmetric/contact_angle.csv (scripts/bench_contact_angle.py) against today's
+    exact solution at three of its drops, to the table's ten digits: a change of the solver, the
+    load or the angle's equation that moves the published angles fails here."""
+    import csv
+    from pathlib import Path
+
+    table = Path(__file__).resolve().parent.parent / "results" / "axisymmetric" / "contact_angle.csv"
+    rows = list(csv.DictReader(table.read_text().splitlines()))
+    picks = [r for r in rows if (float(r["G"]), round(float(r["R"]), 6)) in
+             {(1.0, 0.01), (0.01, 10.0), (100.0, 1.0)}]
+    assert len(picks) == 3
+    for r in picks:
+        G, R = float(r["G"]), float(r["R"])
+        raw = drop(G, R, fourier={"k_first": min(0.01, 1.0 / max(50.0, 2 * R + 24.0))})
+        assert apparent(raw)["theta_apparent"] == pytest.approx(float(r["theta_apparent"]), rel=1e-9)

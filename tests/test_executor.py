@@ -339,7 +339,9 @@ def test_a_worker_in_one_arena_keeps_the_heap_for_the_next_run(monkeypatch):
     """In one arena (the embedded cluster's workers) the worker keeps what a run freed, for the
     next run to reuse (trimming it made each run fault it in again: ``_worker_facts``): the
     same 195 MB stay resident (the bound fails if they are released, as above), and a second
-    churn reuses them instead of growing by as much again."""
+    churn reuses them instead of growing by as much again: it grows by less than 40 % of them
+    (measured a few MB, once 38 MB on Debian 13 under pytest-xdist, where the tests before had
+    fragmented the arena; without reuse it would grow by the whole 195 MB)."""
     from ridge.runner.executor import _worker_facts, release_heap
 
     monkeypatch.setenv("MALLOC_ARENA_MAX", "1")
@@ -351,7 +353,7 @@ def test_a_worker_in_one_arena_keeps_the_heap_for_the_next_run(monkeypatch):
     _churn(keep)
     again = _worker_facts(True)["rss_mb"]
     assert kept - start > 150, (start, kept)
-    assert again - kept < 30, (start, kept, again)
+    assert again - kept < 0.4 * (kept - start), (start, kept, again)
 
 
 def test_a_worker_in_one_arena_gives_back_what_it_would_keep_beyond_its_bound(monkeypatch):

@@ -209,14 +209,12 @@ class MeshOptions:
         y = np.concatenate([[0.0], np.geomspace(self.h_min / 10, 1.0, 200)])
         X, Y = np.meshgrid(x, y, indexing="ij")
         h = self.sizes(np.hypot(X, Y))
-        strip = None
-        if self.top_h:  # the layered strip: its own count; the bulk under it graded with depth
-            strip = (X <= self.top_extent) & (Y < self.top_depth)
-            under = (X <= self.top_extent) & ~strip
+        if self.top_h:  # the bulk under the layered strip graded with depth (top_size)
+            under = (X <= self.top_extent) & (Y >= self.top_depth)
             h = np.where(under, np.minimum(h, self.top_h + self.top_rate * Y + self.top_spread * X), h)
         inv_area = 4.0 / (math.sqrt(3.0) * h ** 2)
-        if strip is not None:
-            inv_area = np.where(strip, 0.0, inv_area)
+        if self.top_h:  # the strip itself is counted below, column by column
+            inv_area[(X <= self.top_extent) & (Y < self.top_depth)] = 0.0
         # scipy's trapezoid (scipy 1.6+): numpy renamed its trapz in 2.0 and removed it in 2.4
         ends = 2.0 * float(trapezoid(trapezoid(inv_area, y, axis=1), x))  # both halves
         a, b = self.refine_segment   # the strip above the segment: sizes depend on y alone

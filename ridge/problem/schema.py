@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["ConfigError", "Range", "POSITIVE", "setting", "check_value", "parse_section", "describe",
-           "shown", "clip", "number"]
+           "shown", "clip", "number", "merge_tables"]
 
 #: longest value echoed in a message (characters of its ``repr``)
 SHOWN_CHARS = 60
@@ -189,3 +189,17 @@ def describe(cls) -> list[tuple[str, Any, str, str]]:
         allowed = f.metadata.get("choices") or f.metadata.get("range") or ""
         rows.append((f.name, default, str(allowed), f.metadata.get("doc", "")))
     return rows
+
+
+def merge_tables(*parts: dict) -> dict:
+    """Raw configs (``{section: {key: value}}`` and top-level keys) merged key by key, later parts
+    winning; a key set to ``None`` is removed (the Zener ``G1`` of another material)."""
+    out: dict = {}
+    for p in parts:
+        for k, v in p.items():
+            if isinstance(v, dict):
+                table = {**out.get(k, {}), **v}
+                out[k] = {a: b for a, b in table.items() if b is not None}
+            else:
+                out[k] = v
+    return out

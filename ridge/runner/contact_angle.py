@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ridge.problem.schema import ConfigError
+from ridge.problem.schema import ConfigError, merge_tables
 from ridge.problem.wetting import FIT_ANGLES, apparent_angle, neumann_angle, slope_law, young_angle
 
 from .config import parse_config
@@ -26,17 +26,10 @@ from .solvers import close, create_solver
 __all__ = ["slope_at_line", "apparent"]
 
 
-def _merge(a: dict, b: dict) -> dict:
-    out = dict(a)
-    for k, v in b.items():
-        out[k] = _merge(out.get(k, {}), v) if isinstance(v, dict) else v
-    return out
-
-
 def slope_at_line(raw: dict, theta: float) -> float:
     """``∂u_z/∂r`` at the line ``r = R`` of the static drop ``raw`` with the liquid at ``theta``
     degrees."""
-    cfg = parse_config(_merge(raw, {"case": "static", "load": {"theta": float(theta)},
+    cfg = parse_config(merge_tables(raw, {"case": "static", "load": {"theta": float(theta)},
                                     "output": {"fields": False}}))
     R = cfg.loading.drop_R
     if not R:
@@ -53,7 +46,7 @@ def apparent(raw: dict) -> dict:
     """Young's, the apparent and the small-drop (Neumann) angle of the drop ``raw`` (degrees),
     the slope law ``(a, b, c)``, the slope at the line at the apparent angle and the largest
     misfit of the law at a fourth angle (linearity: round-off)."""
-    cfg = parse_config(_merge(raw, {"case": "static"}))
+    cfg = parse_config(merge_tables(raw, {"case": "static"}))
     gamma, inside = cfg.params.gamma, cfg.tension.inside
     theta_y = young_angle(gamma, inside)
     law = slope_law({t: slope_at_line(raw, t) for t in FIT_ANGLES})

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ridge.problem.schema import merge_tables
+
 __all__ = ["SuiteCase", "CASES", "REFINED", "case", "names"]
 
 PAPER = {"material": {"G": 0.1, "G1": 100.0}, "load": {"gamma": 0.2, "m": 1e-4},
@@ -40,18 +42,7 @@ FINITE_LEVELS = (1.0, 2.0, 4.0)
 REFINED = {"panels_per_decade": 20, "nodes_per_panel": 16, "cutoff": 16.0}
 
 
-def _merge(*parts: dict) -> dict:
-    """The tables of ``parts`` merged key by key, later parts winning; a key set to ``None``
-    is removed (the Zener ``G1`` of another material)."""
-    out: dict = {}
-    for p in parts:
-        for k, v in p.items():
-            if isinstance(v, dict):
-                table = {**out.get(k, {}), **v}
-                out[k] = {a: b for a, b in table.items() if b is not None}
-            else:
-                out[k] = v
-    return out
+_merge = merge_tables   # ridge.problem.schema
 
 
 @dataclass(frozen=True)

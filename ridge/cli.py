@@ -33,7 +33,7 @@ from pathlib import Path
 from ridge.runner import mpi
 from ridge.runner.config import load_config
 from ridge.problem.schema import ConfigError
-from ridge.runner.executor import ClusterLost
+from ridge.runner.executor import ClusterLost, start_worker_server
 from ridge.runner.solvers import SolverError
 
 __all__ = ["main"]
@@ -315,6 +315,10 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, _terminate)  # SIGTERM stops like Ctrl-C: .part files kept
     parser = build_parser()
     args = parser.parse_args(argv)
+    mpi.quick_singleton()
+    if isinstance(getattr(args, "workers", None), int) and args.workers > 1 \
+            and args.scheduler is None and not mpi.launched():
+        start_worker_server()  # the workers' imports run while this process reads the study
     configure_logging(getattr(args, "verbose", False), getattr(args, "quiet", False))
     try:
         return args.func(args)

@@ -373,7 +373,7 @@ def test_a_worker_in_one_arena_gives_back_what_it_would_keep_beyond_its_bound(mo
 
 
 def _environ():
-    return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS")}
+    return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS", "OMPI_MCA_pml")}
 
 
 def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena(caplog):
@@ -393,4 +393,66 @@ def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena(capl
                if r.name.startswith("distributed") and r.levelno < logging.ERROR]
     assert chatter == []
     assert len(seen) == 2
-    assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1"} for v in seen.values()), seen
+    assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1", "OMPI_MCA_pml": "ob1"}
+               for v in seen.values()), seen
+
+
+FORKED = """
+import json, os, sys
+from multiprocessing import forkserver
+
+from ridge.runner.executor import Executor
+
+def facts():
+    return {"ppid": os.getppid(), "pml": os.environ.get("OMPI_MCA_pml"),
+            "arena": os.environ.get("MALLOC_ARENA_MAX"), "probe": os.environ.get("RIDGE_PROBE"),
+            "ufl": "ufl" in sys.modules, "mpi": "mpi4py.MPI" in sys.modules}
+
+if __name__ == "__main__":
+    ex = Executor(2)                      # starts the workers' server
+    if sys.argv[1] == "changed":
+        os.environ["RIDGE_PROBE"] = "set after the server started"
+    with ex.session():
+        seen = list(ex._open[0].run(facts).values())
+    print(json.dumps({"server": forkserver._forkserver._forkserver_pid, "main": os.getpid(),
+                      "workers": seen}))
+"""
+
+
+@pytest.mark.parametrize("when", ["unchanged", "changed"])
+def test_workers_fork_from_a_preloaded_server_unless_the_environment_changed(tmp_path, when):
+    """The embedded cluster's workers are forked from the server :class:`Executor` started
+    (ridge.runner.executor.start_worker_server): the study's Python imported (``ufl``), not
+    MPI, and the worker environment. A variable set since the server started must reach them
+    as it reaches spawned workers: then they are spawned (children of this process)."""
+    script = tmp_path / "forked.py"
+    script.write_text(FORKED)
+    r = subprocess.run([sys.executable, str(script), when], env=ENV, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert len(got["workers"]) == 2
+    for w in got["workers"]:
+        assert (w["pml"], w["arena"], w["mpi"]) == ("ob1", "1", False), w
+        if when == "unchanged":
+            assert (w["ppid"], w["ufl"], w["probe"]) == (got["server"], True, None), got
+        else:
+            assert (w["ppid"], w["probe"]) == (got["main"], "set after the server started"), got
+
+
+def test_a_lone_process_skips_the_network_probes_of_mpi_init(monkeypatch):
+    """``ridge`` commands set Open MPI's ``ob1`` layer where no launcher started them and MPI
+    has not started (ridge.runner.mpi.quick_singleton), keep a value the user set, and leave
+    mpirun's ranks to the launcher."""
+    from ridge.runner import mpi
+
+    monkeypatch.delitem(sys.modules, "mpi4py.MPI", raising=False)
+    for var in mpi._LAUNCH_VARS:
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.delenv("OMPI_MCA_pml", raising=False)
+    assert mpi.quick_singleton() and os.environ["OMPI_MCA_pml"] == "ob1"
+    monkeypatch.setenv("OMPI_MCA_pml", "ucx")
+    assert mpi.quick_singleton() and os.environ["OMPI_MCA_pml"] == "ucx"
+    monkeypatch.delenv("OMPI_MCA_pml")
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    assert not mpi.quick_singleton() and "OMPI_MCA_pml" not in os.environ

@@ -6,10 +6,29 @@ import contextlib
 import os
 import sys
 
-__all__ = ["comm", "rank", "size", "is_root", "abort_all", "launched", "solo"]
+__all__ = ["comm", "rank", "size", "is_root", "abort_all", "launched", "solo", "quick_singleton",
+           "SINGLETON_ENVIRON"]
 
 #: environment variables an MPI launcher (OpenMPI, MPICH/Hydra, PMIx) sets in every rank
 _LAUNCH_VARS = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS")
+
+
+#: Open MPI's settings for a process that is an MPI world of its own (no launcher started it):
+#: the ``ob1`` messaging layer, without which ``MPI_Init`` spends 0.2 s of its 0.38 s probing
+#: for the UCX and OFI networks of a cluster, which a lone process never uses (measured,
+#: ``python3 -c "from mpi4py import MPI"``, Open MPI 4.1); MPICH ignores it
+SINGLETON_ENVIRON = {"OMPI_MCA_pml": "ob1"}
+
+
+def quick_singleton() -> bool:
+    """Give this process :data:`SINGLETON_ENVIRON`, where it is unset, when no launcher started
+    it and MPI has not started yet (``ridge`` commands, a study's workers); True if it did.
+    Under mpirun the launcher's choice stands."""
+    if launched() or "mpi4py.MPI" in sys.modules:
+        return False
+    for key, value in SINGLETON_ENVIRON.items():
+        os.environ.setdefault(key, value)
+    return True
 
 
 def launched() -> bool:

@@ -21,12 +21,13 @@ resident size (``rss_mb``: the embedded cluster's workers, in one glibc arena, k
 run freed for the next, so it rises to the largest run's high-water mark and stays there) — and
 the load average before and after (``os.getloadavg``).
 
-The fixed cost of a process cluster (about 2 s here: importing ``distributed``, starting the
-scheduler and two worker processes, each importing DOLFINx, and closing them) is a large part of
-a sweep whose runs take 1.5 s each, as the paper's growth case does: ``--set KEY=VALUE`` (any
-run key, repeatable) makes every run heavier (``mesh.rate=0.1``: a finer far field, about 6 s
-a run) and ``--name`` writes ``results/dask/NAME.json`` and ``NAME_memory.csv`` beside the
-default ``bench``, so the speed-up is measured on both sides of that cost.
+The fixed cost of a process cluster (importing ``distributed``, starting the scheduler and two
+worker processes, each importing DOLFINx on its first run, and closing them;
+``scripts/bench_dask_overhead.py`` measures each) is a large part of a sweep whose runs take
+1.5 s each, as the paper's growth case does: ``--set KEY=VALUE`` (any run key, repeatable)
+makes every run heavier (``mesh.rate=0.1``: a finer far field, about 4 s a run) and ``--name``
+writes ``results/dask/NAME.json`` and ``NAME_memory.csv`` beside the default ``bench``, so the
+speed-up is measured on both sides of that cost.
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ _LAUNCH_VARS = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANK
 #: Open MPI's settings for a process that is an MPI world of its own (no launcher started it):
 #: the ``ob1`` messaging layer, without which ``MPI_Init`` spends 0.2 s of its 0.38 s probing
 #: for the UCX and OFI networks of a cluster, which a lone process never uses (measured,
-#: ``python3 -c "from mpi4py import MPI"``, Open MPI 4.1); MPICH ignores it
+#: ``python3 -c "from mpi4py import MPI"``, Debian 12's Open MPI 4.1: 0.38 -> 0.18 s; Debian
+#: 13's 5.0 takes 0.21-0.24 s with or without it); MPICH ignores it
 SINGLETON_ENVIRON = {"OMPI_MCA_pml": "ob1"}
 
 

@@ -456,3 +456,28 @@ def test_a_lone_process_skips_the_network_probes_of_mpi_init(monkeypatch):
     monkeypatch.delenv("OMPI_MCA_pml")
     monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
     assert not mpi.quick_singleton() and "OMPI_MCA_pml" not in os.environ
+
+
+@pytest.mark.parametrize("script, refused_at", [
+    ("from ridge.runner.executor import Executor\nExecutor(2)\nprint('started')\n", 2),
+    ("from ridge.runner.executor import Executor\n\ndef study():\n    Executor(2)\n\n"
+     "study()\nprint('started')\n", 6),
+    ("from ridge.runner.executor import Executor\n\ndef study():\n    Executor(2)\n\n"
+     "if __name__ == '__main__':\n    study()\n    print('started')\n", None),
+])
+def test_a_study_started_outside_the_main_guard_is_refused_in_one_line(tmp_path, script,
+                                                                      refused_at):
+    """Unguarded, every worker would import the script again and start the study again: Dask's
+    nanny restarted such workers without bound (630 times in 40 s, the study never ending).
+    ``Executor(N > 1)`` refuses, naming the line (ridge.runner.executor.unguarded_study); a
+    guarded study starts."""
+    path = tmp_path / "study.py"
+    path.write_text(script)
+    r = subprocess.run([sys.executable, str(path)], env=ENV, capture_output=True, text=True,
+                       timeout=120)
+    if refused_at is None:
+        assert (r.returncode, r.stdout) == (0, "started\n"), r.stderr
+    else:
+        assert r.returncode == 1 and r.stdout == ""
+        assert (f"ConfigError: --workers 2: {path}:{refused_at} starts the study outside "
+                "`if __name__ == \"__main__\":`") in r.stderr.splitlines()[-1]

@@ -67,7 +67,7 @@ from ridge.runner.solvers import SolverError
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
            "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
            "heap_freed_mb", "KEEP_FREED_MB", "WORKER_ENVIRON", "WORKER_PRELOAD",
-           "start_worker_server", "check_workers"]
+           "start_worker_server", "unguarded_study", "check_workers"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
 RETRIES = 3
@@ -277,6 +277,52 @@ def _forked(environ: dict) -> bool:
     return _SERVER_ENVIRON == {**os.environ, **{k: str(v) for k, v in environ.items()}}
 
 
+def unguarded_study(depth: int = 1) -> str | None:
+    """``FILE:LINE`` where this process's main script starts a study outside
+    ``if __name__ == "__main__":``, or None (guarded, or no script a worker would import).
+
+    A worker of the embedded cluster, spawned or forked from the server, imports the main
+    script again as ``__mp_main__`` (Python's multiprocessing rule); unguarded, it starts the
+    study again there, fails Python's bootstrapping check, and Dask's nanny restarts it without
+    bound (measured: 630 restarts in 40 s, a traceback each). So the call is found on the
+    stack (the main module's top-level frame, ``depth`` frames up from the caller on) and
+    looked up in the script's syntax tree. As multiprocessing does, a main module run by name
+    (``python -m pkg``, whose ``pkg/__main__.py`` is not imported again) and one without a file
+    (``python -c``, a notebook) are not imported again, so they are never unguarded."""
+    import ast
+
+    main = sys.modules.get("__main__")
+    name = getattr(getattr(main, "__spec__", None), "name", None)
+    path = getattr(main, "__file__", None)
+    if name is not None:
+        if name == "__main__" or name.endswith(".__main__"):
+            return None
+    if not path:
+        return None
+    frame, line = sys._getframe(depth + 1), None
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == "__main__":
+            line = frame.f_lineno  # the outermost: the script's own top-level statement
+        frame = frame.f_back
+    if line is None:
+        return None
+    try:
+        tree = ast.parse(Path(path).read_text(), filename=path)
+    except (OSError, SyntaxError, ValueError, UnicodeDecodeError):
+        return None
+
+    def main_test(test) -> bool:
+        parts = list(ast.walk(test))
+        return (any(isinstance(n, ast.Name) and n.id == "__name__" for n in parts)
+                and any(isinstance(n, ast.Constant) and n.value == "__main__" for n in parts))
+
+    for node in tree.body:
+        if isinstance(node, ast.If) and main_test(node.test) and \
+                node.lineno <= line <= (node.end_lineno or node.lineno):
+            return None
+    return f"{path}:{line}"
+
+
 def _normal(config: RunConfig) -> dict:
     return json.loads(json.dumps(config.as_dict()))
 
@@ -360,8 +406,14 @@ class Executor:
         self.workers, self.scheduler = workers, scheduler
         self.dashboard: str | None = None
         self._open = None  # (client, cluster) of a session
-        if workers > 1:  # the workers' server imports while this process goes on
-            start_worker_server()
+        if workers > 1:
+            where = unguarded_study()
+            if where is not None:
+                raise ConfigError(
+                    f"--workers {workers}: {where} starts the study outside `if __name__ == "
+                    "\"__main__\":`; every worker imports the main script again and would start "
+                    "it again: put the study under that guard (docs/guide/studies.md)")
+            start_worker_server()  # the workers' server imports while this process goes on
         if self.parallel:  # refuse a missing Dask before the study writes anything
             _import_distributed(f"--scheduler {scheduler}" if scheduler else f"--workers {workers}")
 

@@ -464,6 +464,8 @@ def test_a_lone_process_skips_the_network_probes_of_mpi_init(monkeypatch):
      "study()\nprint('started')\n", 6),
     ("from ridge.runner.executor import Executor\n\ndef study():\n    Executor(2)\n\n"
      "if __name__ == '__main__':\n    study()\n    print('started')\n", None),
+    ("import runpy, sys\nif __name__ == '__main__':\n    runpy.run_path(sys.argv[0] + '.inner', "
+     "run_name='__main__')\n", None),
 ])
 def test_a_study_started_outside_the_main_guard_is_refused_in_one_line(tmp_path, script,
                                                                       refused_at):
@@ -473,6 +475,10 @@ def test_a_study_started_outside_the_main_guard_is_refused_in_one_line(tmp_path,
     guarded study starts."""
     path = tmp_path / "study.py"
     path.write_text(script)
+    # the last case's program runs a guarded study with runpy: its own frame is above the study's
+    (tmp_path / "study.py.inner").write_text(
+        "from ridge.runner.executor import Executor\n\n\n\n\nif __name__ == '__main__':\n"
+        "    Executor(2)\n    print('started')\n")  # the guard below the program's line 3
     r = subprocess.run([sys.executable, str(path)], env=ENV, capture_output=True, text=True,
                        timeout=120)
     if refused_at is None:

@@ -299,10 +299,12 @@ def unguarded_study(depth: int = 1) -> str | None:
             return None
     if not path:
         return None
-    frame, line = sys._getframe(depth + 1), None
-    while frame is not None:
-        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == "__main__":
-            line = frame.f_lineno  # the outermost: the script's own top-level statement
+    frame, line, script = sys._getframe(depth + 1), None, os.path.realpath(path)
+    while frame is not None:  # the outermost top-level frame of the script itself (a program
+        # that runs it with runpy.run_path(..., run_name="__main__") has its own above it)
+        if frame.f_code.co_name == "<module>" and \
+                os.path.realpath(frame.f_code.co_filename) == script:
+            line = frame.f_lineno
         frame = frame.f_back
     if line is None:
         return None

@@ -277,7 +277,7 @@ def _forked(environ: dict) -> bool:
     return _SERVER_ENVIRON == {**os.environ, **{k: str(v) for k, v in environ.items()}}
 
 
-def unguarded_study(depth: int = 1) -> str | None:
+def unguarded_study() -> str | None:
     """``FILE:LINE`` where this process's main script starts a study outside
     ``if __name__ == "__main__":``, or None (guarded, or no script a worker would import).
 
@@ -285,8 +285,7 @@ def unguarded_study(depth: int = 1) -> str | None:
     script again as ``__mp_main__`` (Python's multiprocessing rule); unguarded, it starts the
     study again there, fails Python's bootstrapping check, and Dask's nanny restarts it without
     bound (measured: 630 restarts in 40 s, a traceback each). So the call is found on the
-    stack (the main module's top-level frame, ``depth`` frames up from the caller on) and
-    looked up in the script's syntax tree. As multiprocessing does, a main module run by name
+    stack (the script's own top-level frame) and looked up in the script's syntax tree. As multiprocessing does, a main module run by name
     (``python -m pkg``, whose ``pkg/__main__.py`` is not imported again) and one without a file
     (``python -c``, a notebook) are not imported again, so they are never unguarded."""
     import ast
@@ -299,7 +298,7 @@ def unguarded_study(depth: int = 1) -> str | None:
             return None
     if not path:
         return None
-    frame, line, script = sys._getframe(depth + 1), None, os.path.realpath(path)
+    frame, line, script = sys._getframe(1), None, os.path.realpath(path)
     while frame is not None:  # the outermost top-level frame of the script itself (a program
         # that runs it with runpy.run_path(..., run_name="__main__") has its own above it)
         if frame.f_code.co_name == "<module>" and \

@@ -42,9 +42,6 @@ FINITE_LEVELS = (1.0, 2.0, 4.0)
 REFINED = {"panels_per_decade": 20, "nodes_per_panel": 16, "cutoff": 16.0}
 
 
-_merge = merge_tables   # ridge.problem.schema
-
-
 @dataclass(frozen=True)
 class SuiteCase:
     name: str
@@ -90,16 +87,16 @@ class SuiteCase:
         """The config of ``ridge run`` (solver fourier; the pair's first solver; the
         finite-strain FEM), ``path_file`` the path CSV if any."""
         solver = self.pair[0] if self.pair else "fem" if self.finite else "fourier"
-        cfg = _merge({"solver": solver}, self.config,
+        cfg = merge_tables({"solver": solver}, self.config,
                      {"output": {"fields": False, "checkpoint_every": 0}})
         if self.finite:
-            cfg = _merge(cfg, {"fem": {"kinematics": "finite"}})
+            cfg = merge_tables(cfg, {"fem": {"kinematics": "finite"}})
         if self.path:
-            cfg = _merge(cfg, {"load": {"path": path_file or "path.csv"}})
+            cfg = merge_tables(cfg, {"load": {"path": path_file or "path.csv"}})
         if self.steady:
-            cfg = _merge(cfg, {"fourier": {"steady": True}})
+            cfg = merge_tables(cfg, {"fourier": {"steady": True}})
         if self.quadrature:
-            cfg = _merge(cfg, {"fourier": self.quadrature})
+            cfg = merge_tables(cfg, {"fourier": self.quadrature})
         return cfg
 
 
@@ -112,7 +109,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The load is four decades narrower than the layer: the tip is the balance of the solid "
               "surface tension and the line force (Neumann's slope −γ/2 just outside it), the ridge's "
               "height a logarithm of H/m. A code must grade its mesh over five decades.",
-              _merge(PAPER, {"case": "static"})),
+              merge_tables(PAPER, {"case": "static"})),
     SuiteCase("paper-growth", "The paper's ridge growing",
               "viscoelastic growth from the instantaneous to the relaxed ridge",
               "The paper's layer and load, switched on at t = 0: the ridge grows from the "
@@ -120,21 +117,21 @@ CASES: tuple[SuiteCase, ...] = (
               "G1/G = 1000: the instantaneous ridge is a thousand times stiffer, and the tip rounds "
               "over times t ~ G/G1 ... 1 in units of η/G; the time step must follow the growth "
               "over four decades of t.",
-              _merge(PAPER, SHORT, {"case": "growth"})),
+              merge_tables(PAPER, SHORT, {"case": "growth"})),
     SuiteCase("paper-decay", "The paper's ridge decaying",
               "relaxation after the load is removed",
               "The paper's relaxed ridge, the load removed at t = 0: the instantaneous elastic "
               "recoil, then the viscoelastic decay.",
               "The recoil at 0+ removes almost all of the tip (what remains is G/(G + G1) of it): "
               "the slope near the line changes sign and crosses zero, so absolute errors matter.",
-              _merge(PAPER, SHORT, {"case": "decay"})),
+              merge_tables(PAPER, SHORT, {"case": "decay"})),
     SuiteCase("stiff-layer", "A stiff layer",
               "the capillary limit's opposite: elasticity dominates",
               "G = 10, G1 = 1000: the elastocapillary length γs/G is a tenth of the layer "
               "thickness; the ridge is small and elastic.",
               "The ridge is a hundred times lower than the paper's, while the tip's slope stays "
               "Neumann's: relative errors of the height are the stiff regime's.",
-              _merge(PAPER, SHORT, {"case": "growth", "material": {"G": 10.0, "G1": 1000.0}})),
+              merge_tables(PAPER, SHORT, {"case": "growth", "material": {"G": 10.0, "G1": 1000.0}})),
     SuiteCase("soft-layer", "A soft layer",
               "the capillary regime: surface tension dominates",
               "G = 0.01, G1 = 1: the elastocapillary length is a hundred layer thicknesses; the "
@@ -143,14 +140,14 @@ CASES: tuple[SuiteCase, ...] = (
               "the layer is long (at L = 50 they move the ridge by 9e-4 of its height; the case's "
               "layer is L = 200, where the infinite layer stands for it to 3e-13), and the "
               "tension term is most of the answer.",
-              _merge(PAPER, SHORT, {"case": "growth", "material": {"G": 0.01, "G1": 1.0},
+              merge_tables(PAPER, SHORT, {"case": "growth", "material": {"G": 0.01, "G1": 1.0},
                                     "geometry": {"L": 200.0}})),
     SuiteCase("prony-two-arm", "A two-arm Prony solid",
               "two relaxation times (G_i, τ_i) = (10, 0.01), (3, 0.3)",
               "A generalised Maxwell solid, G∞ = 0.3 with two arms, under the paper's load, growing.",
               "Two time scales two decades apart: a time integrator must resolve both, and the "
               "history is not one exponential in any mode.",
-              _merge(PAPER, SHORT, {"case": "growth",
+              merge_tables(PAPER, SHORT, {"case": "growth",
                                     "material": {"model": "prony", "G": 0.3, "G1": None,
                                                  "arms": [[10.0, 0.01], [3.0, 0.3]]}})),
     SuiteCase("power-law-gel", "A power-law gel",
@@ -160,7 +157,7 @@ CASES: tuple[SuiteCase, ...] = (
               "No finite set of relaxation times: the instantaneous modulus is infinite (the ridge "
               "starts at zero) and the growth is algebraic; a code must fit arms over the whole "
               "window or invert μ(s) itself.",
-              _merge(PAPER, SHORT, {"case": "growth",
+              merge_tables(PAPER, SHORT, {"case": "growth",
                                     "material": {"model": "power-law", "G": 0.3, "G1": None,
                                                  "n": 0.5, "tau_c": 1.0},
                                     "time": {"dt_first": 1e-6}})),
@@ -170,7 +167,7 @@ CASES: tuple[SuiteCase, ...] = (
               "x < 0): a vertical pull γ sin θ and a tangential one −γ cos θ, growing.",
               "The ridge is asymmetric and the surface is sheared: u_x at the line is of the order "
               "of u_y, and a sign error in u_x or in the tangential traction shows here.",
-              _merge(PAPER, SHORT, {"case": "growth", "load": {"theta": 60.0}})),
+              merge_tables(PAPER, SHORT, {"case": "growth", "load": {"theta": 60.0}})),
     SuiteCase("drop", "A 2D drop (R = 2H, θ = 60°)",
               "two lines with their Laplace pressure",
               "A two-dimensional drop of half-width R = 2 on the paper's layer: lines at ±R pulling "
@@ -178,7 +175,7 @@ CASES: tuple[SuiteCase, ...] = (
               "between them; relaxed, on a layer of length L = 100 (at L = 50 the ends feel it: 2e-6 of the ridge).",
               "The pressure balances the lines' vertical pull: the net force is zero, so the far "
               "field vanishes and the answer is a difference of two large ridges and a dip.",
-              _merge(PAPER, {"case": "static", "load": {"theta": 60.0, "drop_R": 2.0},
+              merge_tables(PAPER, {"case": "static", "load": {"theta": 60.0, "drop_R": 2.0},
                              "geometry": {"L": 100.0}})),
     SuiteCase("shuttleworth", "A Shuttleworth surface (Λ = 5 γs)",
               "the tangential surface stress Λ ∂²u_x/∂x² beside γs ∂²u_y/∂x²",
@@ -192,7 +189,7 @@ CASES: tuple[SuiteCase, ...] = (
               "a factor and the ridge's height by a few per cent. The stiff surface carries the pull "
               "along the layer, over a shear-lag length √(Λ H/G) ≈ 7 H: at L = 50 the clamped "
               "ends move the ridge by 5e-3 of its height, the case's layer is L = 200.",
-              _merge(PAPER, SHORT, {"case": "growth", "geometry": {"L": 200.0},
+              merge_tables(PAPER, SHORT, {"case": "growth", "geometry": {"L": 200.0},
                                     "surface": {"stiffness": 5.0, "stiffness_inside": 5.0}}),
               refined={**REFINED, "talbot_nodes": 32},
               # one stiffness for both sides: the exact solution has no other
@@ -206,7 +203,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The solution is a Hankel transform (J0 for u_z, J1 for u_r): a plane-strain code "
               "or a missing hoop term u_r/r is off by the drop's curvature, of order H/R, and the "
               "centre's dip is the balance of the pressure against the ring.",
-              _merge(PAPER, SHORT, {"case": "growth", "material": {"G": 0.3},
+              merge_tables(PAPER, SHORT, {"case": "growth", "material": {"G": 0.3},
                                     "geometry": {"axisymmetric": True},
                                     "load": {"drop_R": 2.0, "theta": 60.0}}),
               own=("load.drop_R", "load.theta")),
@@ -219,7 +216,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The time scale is diffusive, not a relaxation time: near the drained top the "
               "pore pressure has a boundary layer of thickness √(D t), so the early history is "
               "a √t law that a time integrator or a mesh coarser than √(D t) misses.",
-              _merge(PAPER, SHORT, {"case": "growth",
+              merge_tables(PAPER, SHORT, {"case": "growth",
                                     "material": {"model": "poroelastic", "G": 0.1, "G1": None,
                                                  "nu": 0.3, "D": 1.0, "top": "drained"}}),
               refined={**REFINED, "talbot_nodes": 32},
@@ -231,7 +228,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The tension term has a variable coefficient: no Fourier solution exists. The net "
               "tangential pull γSV − γSL = 0.5 at the line shears the layer: u_x is sixty times "
               "the ridge's height.",
-              _merge(PAPER, {"case": "static", "surface": {"gamma_inside": 0.5}}),
+              merge_tables(PAPER, {"case": "static", "surface": {"gamma_inside": 0.5}}),
               pair=("fem", "bem")),
     SuiteCase("moving-line", "A line moving at v = 1",
               "the transient of a line set moving: x0, uy_line, drag, the peak",
@@ -240,7 +237,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The material flows through the line: a code in the lab frame must resolve the load "
               "along its whole path, one in the line's frame must carry the history; the drag is "
               "a small difference (the ridge's tilt).",
-              _merge(MOVING, SHORT, {"case": "moving", "load": {"velocity": 1.0},
+              merge_tables(MOVING, SHORT, {"case": "moving", "load": {"velocity": 1.0},
                                      "output": {"probes": [-0.01, 0.01, -1.0, 1.0]}}),
               quadrature=MOVING_QUADRATURE, refined=MOVING_REFINED),
     SuiteCase("steady-ridge", "The steady travelling ridge at v = 1",
@@ -249,7 +246,7 @@ CASES: tuple[SuiteCase, ...] = (
               "in the line's frame, one row at t = ∞.",
               "The steady state is the long-time limit of the moving line; a time-marching code "
               "must run long and travel far to reach it, the drag is the power dissipated.",
-              _merge(MOVING, {"case": "moving", "load": {"velocity": 1.0},
+              merge_tables(MOVING, {"case": "moving", "load": {"velocity": 1.0},
                               "output": {"probes": [-0.01, 0.01, -1.0, 1.0]}}),
               steady=True),
     SuiteCase("drag-curve", "The steady drag curve F_d(v) and its peak",
@@ -261,7 +258,7 @@ CASES: tuple[SuiteCase, ...] = (
               "at both ends (the relaxed ridge at v → 0, the instantaneous one at v → ∞) and peaks "
               "where the line's passage time matches the layer's relaxation: a code must get the "
               "dissipation, not just the shape.",
-              _merge(MOVING, {"case": "moving", "load": {"velocity": 1.0}}),
+              merge_tables(MOVING, {"case": "moving", "load": {"velocity": 1.0}}),
               steady=True, kind="drag-curve"),
     SuiteCase("stick-slip", "A stick–slip path",
               "a piecewise-linear path: stops, jumps, the drag's sign at rest",
@@ -270,7 +267,7 @@ CASES: tuple[SuiteCase, ...] = (
               "The velocity jumps at the knots: a time integrator loses its order across a kink "
               "unless it steps onto it; while the line sticks the ridge relaxes under it and the "
               "drag decays (its sign is the last motion's).",
-              _merge(MOVING, {"case": "moving", "time": {"t_end": 1.0},
+              merge_tables(MOVING, {"case": "moving", "time": {"t_end": 1.0},
                               "output": {"snapshots": [0.0, 0.2, 0.4, 1.0],
                                          "probes": [-0.01, 0.01, -1.0, 1.0]}}),
               path=((0.0, 0.0), (0.2, 0.5), (0.4, 0.5), (0.6, 1.0), (0.8, 1.0)),

@@ -56,8 +56,29 @@ if (_TOP / "pyproject.toml").is_file() and all((_TOP / f / "__init__.py").is_fil
         not any(isinstance(f, _CheckoutSolvers) for f in sys.meta_path):
     sys.meta_path.append(_CheckoutSolvers(_TOP))
 
-from ridge.problem.parameters import Case, Parameters  # noqa: F401,E402
-from ridge.problem.schema import ConfigError  # noqa: F401,E402
-from ridge.api import Result, reference, run, verify  # noqa: F401,E402
+#: what ``import ridge`` offers, by the module that defines it, imported on first use
+#: (PEP 562): ``import ridge.runner.workers`` — the ``ridge`` command's first step, which starts
+#: the workers' server of a study (:mod:`ridge.__main__`) — costs 3 ms, not the 0.13 s of NumPy,
+#: SciPy and the API
+EXPORTS = {"Case": "ridge.problem.parameters", "Parameters": "ridge.problem.parameters",
+           "ConfigError": "ridge.problem.schema", "Result": "ridge.api",
+           "reference": "ridge.api", "run": "ridge.api", "verify": "ridge.api"}
+__all__ = sorted(EXPORTS)
+
+
+def __getattr__(name: str):
+    module = EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ridge' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(EXPORTS))
+
 
 __version__ = "0.1.0"

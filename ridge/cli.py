@@ -33,7 +33,8 @@ from pathlib import Path
 from ridge.runner import mpi
 from ridge.runner.config import load_config
 from ridge.problem.schema import ConfigError
-from ridge.runner.executor import ClusterLost, start_worker_server
+from ridge.runner.executor import ClusterLost
+from ridge.runner.workers import start_worker_server
 from ridge.runner.solvers import SolverError
 
 __all__ = ["main"]

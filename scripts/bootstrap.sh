@@ -95,7 +95,9 @@ if ((need_pip)); then
     "${PYPI_PACKAGES[@]}"
 fi
 
-if ! "$VENV/bin/python" -c "import ridge.fem, ridge.bem, ridge.exact, ridge.meshes" 2>/dev/null || [ ! -x "$VENV/bin/ridge" ]; then
+# (again when the `ridge` script predates pyproject.toml's entry point, ridge.__main__:main)
+if ! "$VENV/bin/python" -c "import ridge.fem, ridge.bem, ridge.exact, ridge.meshes" 2>/dev/null || [ ! -x "$VENV/bin/ridge" ] \
+    || ! grep -q "from ridge.__main__ import main" "$VENV/bin/ridge"; then
   echo "bootstrap: installing the project (editable)"
   "$VENV/bin/pip" install -q --disable-pip-version-check --no-build-isolation --no-deps -e .
 fi

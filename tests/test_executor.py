@@ -422,7 +422,7 @@ if __name__ == "__main__":
 @pytest.mark.parametrize("when", ["unchanged", "changed"])
 def test_workers_fork_from_a_preloaded_server_unless_the_environment_changed(tmp_path, when):
     """The embedded cluster's workers are forked from the server :class:`Executor` started
-    (ridge.runner.executor.start_worker_server): the study's Python imported (``ufl``), not
+    (ridge.runner.workers.start_worker_server): the study's Python imported (``ufl``), not
     MPI, and the worker environment. A variable set since the server started must reach them
     as it reaches spawned workers: then they are spawned (children of this process)."""
     script = tmp_path / "forked.py"
@@ -438,6 +438,47 @@ def test_workers_fork_from_a_preloaded_server_unless_the_environment_changed(tmp
             assert (w["ppid"], w["ufl"], w["probe"]) == (got["server"], True, None), got
         else:
             assert (w["ppid"], w["probe"]) == (got["main"], "set after the server started"), got
+
+
+@pytest.mark.parametrize("argv, wanted", [
+    (["run", "s.toml", "--workers", "2"], True),
+    (["run", "s.toml", "--workers=3", "--out", "d"], True),
+    (["run", "s.toml", "--workers", "1"], False),
+    (["run", "s.toml"], False),
+    (["run", "s.toml", "--workers", "two"], False),
+    (["run", "s.toml", "--workers", "2", "--scheduler", "tcp://h:8786"], False),
+    (["run", "s.toml", "--scheduler=f.json", "--workers", "2"], False),
+    (["run", "--", "--workers", "2"], False),
+    (["run", "s.toml", "--workers"], False),
+])
+def test_the_command_guesses_from_its_arguments_whether_to_start_the_workers_server(
+        argv, wanted, monkeypatch):
+    """``ridge`` starts the workers' server before it has parsed its command line
+    (ridge.__main__, ridge.runner.workers.wants_workers): for ``--workers N > 1`` without a
+    scheduler; never under an MPI launcher (a study refuses mpirun)."""
+    from ridge.runner import mpi
+    from ridge.runner.workers import wants_workers
+
+    for var in mpi._LAUNCH_VARS:
+        monkeypatch.delenv(var, raising=False)
+    assert wants_workers(argv) is wanted
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    assert wants_workers(argv) is False
+
+
+def test_the_workers_server_starts_before_numpy_is_imported():
+    """The ``ridge`` command's first step imports only the standard library and
+    ridge.runner.mpi (ridge.runner.workers; ``import ridge`` offers its API lazily), so the
+    server's imports run beside the command's own from the start, not after the 0.26 s of
+    ``import ridge.cli``."""
+    code = ("import sys, ridge.runner.workers, ridge.__main__\n"
+            "heavy = sorted(m for m in ('numpy', 'scipy', 'ridge.api', 'ridge.cli') if m in sys.modules)\n"
+            "import ridge\n"
+            "print(heavy, ridge.Case.GROWTH.value, 'ridge.api' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["[]", "growth", "False"], r.stdout
 
 
 def test_a_lone_process_skips_the_network_probes_of_mpi_init(monkeypatch):

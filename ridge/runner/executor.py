@@ -34,9 +34,8 @@ the runs of a scan script), one after another in this process or on a Dask clust
   already running finish on their workers (Dask cannot interrupt a running task).
 
 - **Workers start warm.** The embedded cluster's workers are forked from a server process
-  (:func:`start_worker_server`) that has imported the study's Python in the workers'
-  environment (:data:`WORKER_ENVIRON`); ``ridge run``/``converge`` start it as soon as they
-  have read ``--workers``, so its imports run beside theirs.
+  that has imported the study's Python in the workers' environment (:mod:`ridge.runner.workers`);
+  the ``ridge`` command starts it first thing, so its imports run beside the command's.
 
 Results are the same as serial: each run is the same code on the same config in a fresh
 process's state; the workers' BLAS use one thread (:data:`WORKER_ENVIRON`, Dask's
@@ -53,7 +52,6 @@ import gc
 import json
 import os
 import sys
-import threading
 import uuid
 import warnings
 from dataclasses import dataclass, field
@@ -63,6 +61,7 @@ from ridge.problem.schema import ConfigError
 from ridge.runner import mpi
 from ridge.runner.config import RunConfig
 from ridge.runner.solvers import SolverError
+from ridge.runner.workers import WORKER_ENVIRON, WORKER_PRELOAD, forked, start_worker_server
 
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
            "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
@@ -214,67 +213,6 @@ def heap_freed_mb() -> float | None:
     ``fordblks``), in MB; None without ``mallinfo2``."""
     info = _mallinfo()
     return None if info is None else info.fordblks / 2**20
-
-
-#: the environment every worker of the embedded cluster starts with: Dask's
-#: (``distributed.nanny.pre-spawn-environ``'s defaults: BLAS on one thread, which makes the
-#: results byte-identical to a serial study run with ``OMP_NUM_THREADS=1``; glibc trimming
-#: freed memory), glibc in one arena (:func:`one_arena`), and a lone MPI process's settings
-#: (a worker's runs are on ``MPI.COMM_SELF``: :data:`ridge.runner.mpi.SINGLETON_ENVIRON`)
-WORKER_ENVIRON = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-                  "MALLOC_TRIM_THRESHOLD_": "65536", "MALLOC_ARENA_MAX": "1",
-                  **mpi.SINGLETON_ENVIRON}
-#: what the process the embedded cluster's workers are forked from imports before it forks
-#: them (:func:`start_worker_server`): the study's Python, not its MPI — ``mpi4py``, PETSc and
-#: DOLFINx start MPI when imported, and a process must not fork after ``MPI_Init``
-WORKER_PRELOAD = ("distributed", "numpy", "scipy.sparse", "scipy.linalg", "ufl", "basix",
-                  "ridge.runner.executor", "ridge.runner.driver", "ridge.runner.solvers")
-
-
-def start_worker_server() -> bool:
-    """Start, once per process, the Python process the embedded cluster's workers are forked
-    from (:mod:`multiprocessing`'s *forkserver*, Dask's
-    ``distributed.worker.multiprocessing-method``), in :data:`WORKER_ENVIRON`, importing
-    :data:`WORKER_PRELOAD`: a worker then starts with the study's Python imported (0.5 s of
-    a fresh interpreter's imports), and the server's imports run beside this process's own —
-    :class:`Executor` calls it first, and ``ridge run``/``converge`` as soon as they have read
-    ``--workers``. False where there is no forkserver (not Linux): the workers are spawned.
-    A server that dies is started again by :mod:`multiprocessing` (in this process's
-    environment, which the cluster's nannies have set to Dask's and :data:`WORKER_ENVIRON`)."""
-    import multiprocessing
-
-    if not sys.platform.startswith("linux") or \
-            "forkserver" not in multiprocessing.get_all_start_methods():
-        return False
-    from multiprocessing import forkserver
-
-    global _SERVER_ENVIRON
-    with _SERVER_LOCK:  # two threads starting studies: one server, this environment restored
-        if _SERVER_ENVIRON is not None:
-            return True
-        saved = dict(os.environ)
-        os.environ.update(WORKER_ENVIRON)
-        try:
-            forkserver.set_forkserver_preload(list(WORKER_PRELOAD))
-            forkserver.ensure_running()
-            _SERVER_ENVIRON = dict(os.environ)
-        finally:
-            os.environ.clear()
-            os.environ.update(saved)
-    return True
-
-
-#: the environment the workers' server started with (None: not started)
-_SERVER_ENVIRON: dict | None = None
-_SERVER_LOCK = threading.Lock()
-
-
-def _forked(environ: dict) -> bool:
-    """Whether workers started now with ``environ`` added to this process's environment can
-    be forked from the server: it was started in that very environment. Otherwise (a variable
-    set or changed since, a ``pre-spawn-environ`` of the user's, which Dask's documentation
-    says a forkserver does not pass on) they are spawned, as Dask does by default."""
-    return _SERVER_ENVIRON == {**os.environ, **{k: str(v) for k, v in environ.items()}}
 
 
 def unguarded_study() -> str | None:
@@ -495,7 +433,7 @@ class Executor:
         # environment each worker process starts with
         environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}),
                    **WORKER_ENVIRON}
-        method = "forkserver" if _forked(environ) else "spawn"
+        method = "forkserver" if forked(environ) else "spawn"
         with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,
                               "distributed.worker.profile.enabled": False,
                               "distributed.worker.multiprocessing-method": method,

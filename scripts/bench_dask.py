@@ -21,6 +21,12 @@ resident size (``rss_mb``: the embedded cluster's workers, in one glibc arena, k
 run freed for the next, so it rises to the largest run's high-water mark and stays there) — and
 the load average before and after (``os.getloadavg``).
 
+What the target can be on this sweep (``amdahl``, from each serial sweep's own runs,
+:func:`bound`): every worker process pays once what the serial process pays once — its start
+and its first run's imports (``fixed_s``) — so even perfect workers, with no scheduling cost
+and no contention, take ``fixed_s + 4 run_s`` for 8 runs on 2; ``first_run_start_s`` says
+when the first run began in each (the parallel one waits for its cluster).
+
 The fixed cost of a process cluster (importing ``distributed``, starting the scheduler and two
 worker processes, each importing DOLFINx on its first run, and closing them;
 ``scripts/bench_dask_overhead.py`` measures each) is a large part of a sweep whose runs take
@@ -59,16 +65,45 @@ def sweep_sets(points: int, t_end: float, extra: list[str] = ()) -> list[str]:
             *extra, f"sweep.gamma={gammas!r}"]
 
 
-def cli_sweep(sets: list[str], folder: Path, workers: int) -> float:
-    """Wall seconds of ``ridge run`` of the sweep into ``folder``, a fresh process."""
+def cli_sweep(sets: list[str], folder: Path, workers: int) -> tuple[float, dict]:
+    """Wall seconds of ``ridge run`` of the sweep into ``folder``, a fresh process, and when its
+    runs ran (:func:`timeline`)."""
     cmd = [str(Path(sys.executable).parent / "ridge"), "run",
            str(ROOT / "configs" / "fem_growth.toml"), "--out", str(folder), "--quiet",
            "--workers", str(workers)]
     for s in sets:
         cmd += ["--set", s]
-    t0 = time.perf_counter()
+    t0, wall0 = time.perf_counter(), time.time()
     subprocess.run(cmd, check=True)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, timeline(folder, wall0)
+
+
+def timeline(folder: Path, wall0: float) -> dict:
+    """When the sweep's first run started (``first_start_s``, after the command was launched
+    at ``wall0``) and each run's own wall time (``summary.json``'s ``wall_seconds``, its
+    solver's setup included; the first run of a process also imports DOLFINx and MPI)."""
+    runs = []
+    for p in sorted(folder.iterdir()):
+        if p.is_dir():
+            summary = p / "summary.json"
+            wall = json.loads(summary.read_text())["wall_seconds"]
+            runs.append((summary.stat().st_mtime - wall - wall0, wall))
+    runs.sort()
+    return {"first_start_s": runs[0][0], "run_walls_s": [w for _, w in runs]}
+
+
+def bound(total_s: float, walls: list[float], workers: int) -> dict:
+    """What ``workers`` perfect workers could do with a serial sweep of ``total_s`` whose runs
+    took ``walls`` (in order): the steady run ``run_s`` (the median of the runs after the
+    first), the rest of the serial time fixed (``fixed_s``: the command's start, the first
+    run's imports, the table), paid once by every worker process as by the one serial process;
+    the best parallel time ``fixed_s + ceil(runs / workers) * run_s`` (no scheduling cost, no
+    contention between the workers), and ``speedup``, the serial time over it (Amdahl)."""
+    run_s = statistics.median(walls[1:]) if len(walls) > 1 else walls[0]
+    fixed_s = total_s - len(walls) * run_s
+    best_s = fixed_s + -(-len(walls) // workers) * run_s
+    return {"run_s": run_s, "fixed_s": fixed_s, "best_parallel_s": best_s,
+            "speedup": total_s / best_s}
 
 
 def histories(folder: Path) -> dict[str, bytes]:
@@ -92,13 +127,19 @@ def main(argv=None) -> int:
     config = load_config(ROOT / "configs" / "fem_growth.toml", sets)
     load0 = os.getloadavg()
     serial_s, parallel_s, identical = [], [], []
+    serial_lines, parallel_lines, bounds = [], [], []
     with tempfile.TemporaryDirectory(prefix="ridge-bench-dask-") as tmp:
         tmp = Path(tmp)
         static = sweep_points(config)[0][2].replace(case=Case.STATIC)
         run_single(static, tmp / "warm", progress=False)  # the mesh cache, for every sweep
         for r in range(args.repeats):
-            serial_s.append(cli_sweep(sets, tmp / f"serial{r}", 1))
-            parallel_s.append(cli_sweep(sets, tmp / f"parallel{r}", args.workers))
+            t, line = cli_sweep(sets, tmp / f"serial{r}", 1)
+            serial_s.append(t)
+            serial_lines.append(line)
+            bounds.append(bound(t, line["run_walls_s"], args.workers))
+            t, line = cli_sweep(sets, tmp / f"parallel{r}", args.workers)
+            parallel_s.append(t)
+            parallel_lines.append(line)
             a, b = histories(tmp / f"serial{r}"), histories(tmp / f"parallel{r}")
             identical.append(len(a) == args.points and a == b)
             print(f"repeat {r}: serial {serial_s[-1]:.1f} s, --workers {args.workers} "
@@ -132,6 +173,11 @@ def main(argv=None) -> int:
         "workers": args.workers, "repeats": args.repeats,
         "serial_s": serial_s, "parallel_s": parallel_s, "speedup_of_medians": speedup,
         "target_speedup": 1.7, "cluster_seconds": cluster_s,
+        "first_run_start_s": {"serial": statistics.median(x["first_start_s"] for x in serial_lines),
+                              "parallel": statistics.median(x["first_start_s"]
+                                                            for x in parallel_lines)},
+        "amdahl": {"repeats": bounds,
+                   "median_speedup": statistics.median(b["speedup"] for b in bounds)},
         "median_run_wall_s": statistics.median((o.summary or {}).get("wall_seconds", 0.0)
                                                for o in parallel),
         "statuses": sorted({o.status for o in parallel}),
@@ -149,6 +195,7 @@ def main(argv=None) -> int:
     write_study_json(out / f"{args.name}.json", result)
     atomic_write_text(out / memory, "\n".join(rows) + "\n")
     print(json.dumps({k: result[k] for k in ("serial_s", "parallel_s", "speedup_of_medians",
+                                             "first_run_start_s", "amdahl",
                                              "cluster_seconds", "median_run_wall_s",
                                              "history_identical", "statuses",
                                              "rss_growth_mb_per_run",

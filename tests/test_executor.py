@@ -373,7 +373,8 @@ def test_a_worker_in_one_arena_gives_back_what_it_would_keep_beyond_its_bound(mo
 
 
 def _environ():
-    return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS", "OMPI_MCA_pml")}
+    return {k: os.environ.get(k) for k in ("MALLOC_ARENA_MAX", "OMP_NUM_THREADS", "OMPI_MCA_pml",
+                                           "OMPI_MCA_ess_singleton_isolated")}
 
 
 def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena(caplog):
@@ -393,8 +394,8 @@ def test_the_embedded_cluster_s_workers_use_one_thread_and_one_malloc_arena(capl
                if r.name.startswith("distributed") and r.levelno < logging.ERROR]
     assert chatter == []
     assert len(seen) == 2
-    assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1", "OMPI_MCA_pml": "ob1"}
-               for v in seen.values()), seen
+    assert all(v == {"MALLOC_ARENA_MAX": "1", "OMP_NUM_THREADS": "1", "OMPI_MCA_pml": "ob1",
+                     "OMPI_MCA_ess_singleton_isolated": "1"} for v in seen.values()), seen
 
 
 FORKED = """
@@ -482,21 +483,41 @@ def test_the_workers_server_starts_before_numpy_is_imported():
 
 
 def test_a_lone_process_skips_the_network_probes_of_mpi_init(monkeypatch):
-    """``ridge`` commands set Open MPI's ``ob1`` layer where no launcher started them and MPI
-    has not started (ridge.runner.mpi.quick_singleton), keep a value the user set, and leave
-    mpirun's ranks to the launcher."""
+    """``ridge`` commands set Open MPI's ``ob1`` layer and isolated singleton where no launcher
+    started them and MPI has not started (ridge.runner.mpi.quick_singleton), keep a value the
+    user set, and leave mpirun's ranks to the launcher."""
     from ridge.runner import mpi
 
     monkeypatch.delitem(sys.modules, "mpi4py.MPI", raising=False)
     for var in mpi._LAUNCH_VARS:
         monkeypatch.delenv(var, raising=False)
-    monkeypatch.delenv("OMPI_MCA_pml", raising=False)
+    for var in mpi.SINGLETON_ENVIRON:
+        monkeypatch.delenv(var, raising=False)
     assert mpi.quick_singleton() and os.environ["OMPI_MCA_pml"] == "ob1"
+    assert os.environ["OMPI_MCA_ess_singleton_isolated"] == "1"
     monkeypatch.setenv("OMPI_MCA_pml", "ucx")
     assert mpi.quick_singleton() and os.environ["OMPI_MCA_pml"] == "ucx"
-    monkeypatch.delenv("OMPI_MCA_pml")
+    for var in mpi.SINGLETON_ENVIRON:
+        monkeypatch.delenv(var)
     monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
-    assert not mpi.quick_singleton() and "OMPI_MCA_pml" not in os.environ
+    assert not mpi.quick_singleton() and not set(mpi.SINGLETON_ENVIRON) & set(os.environ)
+
+
+def test_a_lone_process_starts_mpi_without_a_daemon():
+    """Debian 12's Open MPI 4.1 starts an ``orted`` daemon beside every singleton (0.16 s of its
+    ``MPI_Init``), needed only to spawn processes; in ridge.runner.mpi.SINGLETON_ENVIRON it
+    starts none, and MPI works (a barrier, a reduction). Open MPI 5 starts none either way."""
+    code = ("import os\nfrom ridge.runner import mpi\nassert mpi.quick_singleton()\n"
+            "from mpi4py import MPI\nMPI.COMM_WORLD.Barrier()\n"
+            "total = MPI.COMM_WORLD.allreduce(3)\n"
+            "kids = [k for t in os.listdir('/proc/self/task')\n"
+            "        for k in open(f'/proc/self/task/{t}/children').read().split()]\n"
+            "print(total, [open(f'/proc/{k}/comm').read().strip() for k in kids])")
+    env = {k: v for k, v in ENV.items() if k not in ("OMPI_MCA_pml", "OMPI_MCA_ess_singleton_isolated")}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["3", "[]"], r.stdout
 
 
 @pytest.mark.parametrize("script, refused_at", [

@@ -15,10 +15,14 @@ _LAUNCH_VARS = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANK
 
 #: Open MPI's settings for a process that is an MPI world of its own (no launcher started it):
 #: the ``ob1`` messaging layer, without which ``MPI_Init`` spends 0.2 s of its 0.38 s probing
-#: for the UCX and OFI networks of a cluster, which a lone process never uses (measured,
-#: ``python3 -c "from mpi4py import MPI"``, Debian 12's Open MPI 4.1: 0.38 -> 0.18 s; Debian
-#: 13's 5.0 takes 0.21-0.24 s with or without it); MPICH ignores it
-SINGLETON_ENVIRON = {"OMPI_MCA_pml": "ob1"}
+#: for the UCX and OFI networks of a cluster, which a lone process never uses, and an isolated
+#: singleton (``ess_singleton_isolated``), which does not start the ``orted`` daemon a
+#: singleton needs only to spawn processes (ridge never spawns): measured with
+#: ``python3 -c "from mpi4py import MPI; MPI.COMM_WORLD.Barrier()"``, Debian 12's Open MPI
+#: 4.1: 0.38 -> 0.18 s with ``ob1``, 0.24 -> 0.08 s with both (a busier hour); Debian 13's 5.0
+#: takes 0.18-0.24 s with or without them (it starts no daemon for a singleton); MPICH
+#: ignores them
+SINGLETON_ENVIRON = {"OMPI_MCA_pml": "ob1", "OMPI_MCA_ess_singleton_isolated": "1"}
 
 
 def quick_singleton() -> bool:

@@ -187,6 +187,24 @@ def test_bad_executor_options_refuse_in_one_line(tmp_path, capsys, args, words):
     assert not (tmp_path / "sw").exists()
 
 
+@pytest.mark.parametrize("args, words", [
+    (["--workers", "-3"], ["--workers -3", ">= 1"]),
+    (["--workers", "2"], ["--workers 2", "[sweep]", "mpirun"]),
+    (["--scheduler", "tcp://127.0.0.1:1"], ["--scheduler tcp://127.0.0.1:1", "[sweep]"]),
+    (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], ["--workers 2", "--scheduler"]),
+])
+def test_executor_options_on_a_single_run_refuse_in_one_line(tmp_path, capsys, args, words):
+    """A config without a [sweep] is one run: workers or a scheduler asked for would be
+    ignored (they were, silently, even ``--workers -3``), so they are refused like any bad
+    option, before anything is written."""
+    config = tmp_path / "one.toml"
+    config.write_text('case = "static"\nsolver = "fourier"\n')
+    assert main(["run", str(config), "--out", str(tmp_path / "r"), "--quiet", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and all(w in err for w in words), err
+    assert not (tmp_path / "r").exists()
+
+
 def test_workers_without_dask_refuse_in_one_line_saying_how_to_get_it(tmp_path, capsys,
                                                                       monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed → ImportError

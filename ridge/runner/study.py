@@ -15,7 +15,7 @@ from ridge.runner import rundir
 from ridge.runner.config import RunConfig
 from ridge.runner.driver import (check_started_with, preflight, prepare_out_dir, run_single,
                                  sweep_points)
-from ridge.runner.executor import Executor, Task
+from ridge.runner.executor import Executor, Task, check_workers
 from ridge.runner.output import CsvStream, write_json
 
 __all__ = ["run", "STUDY_FILE", "FAILURES"]
@@ -33,7 +33,13 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
     continues a stopped sweep: finished points are kept, started ones resumed, the rest run.
     """
     out = Path(out)
+    check_workers(workers, scheduler)
     if not config.sweep:
+        if workers > 1 or scheduler is not None:  # asked for and ignored would mislead
+            where = f"--scheduler {scheduler}" if scheduler is not None else f"--workers {workers}"
+            raise ConfigError(f"{where}: a single run has no runs to spread over workers (a "
+                              "config with a [sweep] has); one run spreads over MPI ranks: "
+                              "mpirun -n N ridge run ...")
         return [run_single(config, out, force=force, progress=progress, resume=resume)]
     executor = Executor(workers, scheduler)  # a missing Dask is refused before anything
     points = sweep_points(config)

@@ -58,7 +58,8 @@ if (_TOP / "pyproject.toml").is_file() and all((_TOP / f / "__init__.py").is_fil
 
 #: what ``import ridge`` offers, by the module that defines it, imported on first use
 #: (PEP 562): ``import ridge.runner.workers`` — the ``ridge`` command's first step, which starts
-#: the workers' server of a study (:mod:`ridge.__main__`) — costs 3 ms, not the 0.13 s of NumPy,
+#: the workers' server of a study (:mod:`ridge.__main__`) — costs 20 ms (mostly the standard
+#: library's pathlib and importlib.util, ``python -X importtime``), not the 0.13 s of NumPy,
 #: SciPy and the API
 EXPORTS = {"Case": "ridge.problem.parameters", "Parameters": "ridge.problem.parameters",
            "ConfigError": "ridge.problem.schema", "Result": "ridge.api",

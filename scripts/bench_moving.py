@@ -51,7 +51,7 @@ from ridge.exact.moving import MovingLayer  # noqa: E402
 from ridge.runner.config import parse_config  # noqa: E402
 from ridge.runner.driver import run_single  # noqa: E402
 from ridge.problem.observables import surface_grid  # noqa: E402
-from ridge.runner.output import atomic_write_text, save_figure, write_study_json  # noqa: E402
+from ridge.runner.output import atomic_write_text, csv_line, save_figure, write_study_json  # noqa: E402
 from ridge.problem.parameters import Parameters  # noqa: E402
 
 OUT = ROOT / "results" / "moving"
@@ -768,7 +768,7 @@ def vstar_table(res: dict, plt) -> None:
                      "lab frame marched to t = 4 at the exact v* of m = 0.02 (no search)",
                      red["fem_t4_vs_steady_rel"]))
     atomic_write_text(OUT / "table.csv", "solver,m,v_star,drag_star,how,from_steady_rel\n" + "".join(
-        f"{s},{m!r},{v!r},{d!r},{how},{fs!r}\n" for s, m, v, d, how, fs in rows))
+        csv_line(row) + "\n" for row in rows))
     res["table"] = [dict(zip(("solver", "m", "v_star", "drag_star", "how", "from_steady_rel"), r))
                     for r in rows]
     # figure: the exact curve near v*, the BEM's (and FEM's) marched drags at t_end

@@ -60,7 +60,7 @@ from ridge.runner.config import parse_config  # noqa: E402
 from ridge.runner.driver import run_single  # noqa: E402
 from ridge.runner.executor import Executor, Task  # noqa: E402
 from ridge.problem.observables import late_time_rate, rescaled_height  # noqa: E402
-from ridge.runner.output import atomic_write_text, fmt, save_figure, write_json  # noqa: E402
+from ridge.runner.output import atomic_write_text, csv_line, save_figure, write_json  # noqa: E402
 
 SOLVER_STYLE = {"fourier": dict(ls="-", lw=2.2, alpha=0.45), "fem": dict(ls="--", lw=1.3),
                 "bem": dict(ls=":", lw=1.6)}
@@ -214,7 +214,7 @@ class Panel:
             self.solvers.append(solver)
         color = f"C{self.series.index(series) % 10}"
         self.ax.plot(x, y, color=color, **SOLVER_STYLE[solver])
-        self.rows += [f"{solver},{series},{a:.10g},{b:.10g}" for a, b in zip(x, y)]
+        self.rows += [csv_line((solver, series, f"{a:.10g}", f"{b:.10g}")) for a, b in zip(x, y)]
 
     def save(self, out: Path):
         from matplotlib.lines import Line2D
@@ -254,7 +254,7 @@ def fig2(study: Study, out: Path, findings: dict):
         t = np.array([-1.0, -1e-9, 0.0, 6.0])
         g = np.array([0, 0, 1, 1]) if case == "growth" else np.array([1, 1, 0, 0])
         p.ax.step(t, g, where="post", color="k")
-        p.rows += [f"load,{case},{fmt(float(a))},{int(b)}" for a, b in zip(t, g)]
+        p.rows += [csv_line(("load", case, float(a), int(b))) for a, b in zip(t, g)]
         p.ax.set_xlim(-1, 6)
         save_figure(p.fig, out / f"{p.name}.png")
         plt.close(p.fig)

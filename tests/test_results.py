@@ -102,3 +102,40 @@ def test_a_study_table_is_written_whole_with_its_floats_formatted(tmp_path, monk
         output.write_rows_csv(path, [{"R": 2.0}])
     assert list(csv.DictReader(path.read_text().splitlines()))[0]["R"] == "0.1"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+def results_csvs():
+    return sorted((ROOT / "results").rglob("*.csv"))
+
+
+@pytest.mark.parametrize("path", results_csvs(), ids=lambda p: str(p.relative_to(ROOT / "results")))
+def test_every_committed_table_has_as_many_fields_in_each_row_as_in_its_header(path):
+    """Read as a CSV reader (or pandas) reads it: a label with a comma written bare (``G=1,m=1e-2
+    (test mesh)``, ``ũ_y,max``) shifted every later column of its row — five committed tables
+    did (results/finite, results/moving, results/paper); the writers now quote such fields
+    (ridge.runner.output.csv_line)."""
+    import csv
+
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows, f"{path.relative_to(ROOT)} is empty"
+    widths = {len(r) for r in rows[1:] if r}
+    assert widths <= {len(rows[0])}, (f"{path.relative_to(ROOT)}: header of {len(rows[0])} "
+                                      f"fields, rows of {sorted(widths)}")
+
+
+def test_a_csv_field_with_a_comma_a_quote_or_a_line_break_is_quoted(tmp_path):
+    """ridge.runner.output.csv_line and the tables written through it (CsvStream) read back as
+    written by Python's csv reader; numbers are written as before (fmt), unquoted."""
+    import csv
+
+    from ridge.runner.output import CsvStream, csv_line
+
+    values = ["G=1,m=1e-2 (test mesh)", 'say "ok"', "two\nlines", "plain", 0.1, float("nan"), 3]
+    assert csv_line(values[3:]) == "plain,0.1,nan,3"
+    table = CsvStream(tmp_path / "t.csv", ["label, with comma", "x"])
+    table.write_many([{"label, with comma": v, "x": 1.5} for v in values[:4]])
+    table.close()
+    with open(tmp_path / "t.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows == [["label, with comma", "x"]] + [[v, "1.5"] for v in values[:4]]

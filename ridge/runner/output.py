@@ -29,7 +29,8 @@ from typing import Iterator
 from ridge.runner import mpi
 
 __all__ = ["atomic_write_text", "write_rows_csv", "write_json", "write_study_json", "provenance", "save_figure", "CsvStream", "software_versions",
-           "ridge_version", "git_commit", "fmt", "disk_full", "check_report_folder", "report_folder"]
+           "ridge_version", "git_commit", "fmt", "csv_line", "disk_full", "check_report_folder",
+           "report_folder"]
 
 
 def fmt(v) -> str:
@@ -39,6 +40,20 @@ def fmt(v) -> str:
         # repr of the Python float: under numpy 2, repr(np.float64(x)) is "np.float64(x)"
         return repr(float(v)) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
     return str(v)
+
+
+def csv_line(values) -> str:
+    """One CSV record (no line end): each value as :func:`fmt` writes it, quoted where it holds
+    a comma, a double quote or a line break (RFC 4180; Python's ``csv.reader`` and pandas read
+    it back). A label such as ``G=1,m=1e-2`` written bare shifted every column after it:
+    ``tests/test_results.py`` reads every committed CSV for that."""
+    fields = []
+    for v in values:
+        text = fmt(v)
+        if any(c in text for c in ',"\r\n'):
+            text = '"' + text.replace('"', '""') + '"'
+        fields.append(text)
+    return ",".join(fields)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -222,7 +237,7 @@ class CsvStream:
             self._fh = open(self.part, "a")
         else:
             self._fh = open(self.part, "w")
-            self._emit(",".join(self.columns) + "\n")
+            self._emit(csv_line(self.columns) + "\n")
 
     def _verified(self, rows: int, sha256: str) -> str:
         from ridge.problem.schema import ConfigError
@@ -233,7 +248,7 @@ class CsvStream:
             raise ConfigError(f"--resume: {self.part} is missing or unreadable; rerun with "
                               "--force") from None
         kept = "\n".join(lines[: rows + 1]) + "\n"
-        if (len(lines) < rows + 2 or lines[0] != ",".join(self.columns)
+        if (len(lines) < rows + 2 or lines[0] != csv_line(self.columns)
                 or hashlib.sha256(kept.encode()).hexdigest() != sha256):
             raise ConfigError(f"--resume: {self.part} does not match its checkpoint (its first "
                               f"{rows} rows changed); rerun with --force")
@@ -260,11 +275,11 @@ class CsvStream:
     def write(self, row: dict) -> None:
         if self._fh is not None:
             self.rows += 1
-            self._emit(",".join(fmt(row[c]) for c in self.columns) + "\n")
+            self._emit(csv_line(row[c] for c in self.columns) + "\n")
 
     def write_many(self, rows) -> None:
         if self._fh is not None:
-            lines = [",".join(fmt(row[c]) for c in self.columns) + "\n" for row in rows]
+            lines = [csv_line(row[c] for c in self.columns) + "\n" for row in rows]
             self.rows += len(lines)
             self._emit("".join(lines))
 

@@ -50,8 +50,8 @@ def csv_line(values) -> str:
     fields = []
     for v in values:
         text = fmt(v)
-        if any(c in text for c in ',"\r\n'):
-            text = '"' + text.replace('"', '""') + '"'
+        if not isinstance(v, (int, float)) and any(c in text for c in ',"\r\n'):
+            text = '"' + text.replace('"', '""') + '"'  # a number never needs it
         fields.append(text)
     return ",".join(fields)
 

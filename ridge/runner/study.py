@@ -33,8 +33,8 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
     continues a stopped sweep: finished points are kept, started ones resumed, the rest run.
     """
     out = Path(out)
-    check_workers(workers, scheduler)
-    if not config.sweep:
+    if not config.sweep:  # (a sweep's Executor checks them)
+        check_workers(workers, scheduler)
         if workers > 1 or scheduler is not None:  # asked for and ignored would mislead
             where = f"--scheduler {scheduler}" if scheduler is not None else f"--workers {workers}"
             raise ConfigError(f"{where}: a single run has no runs to spread over workers (a "

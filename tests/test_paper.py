@@ -220,6 +220,31 @@ def test_the_committed_three_way_table_is_todays(tmp_path):
         assert f"| {r['case']} | {r['pair']} | {r['observable']} | {r['max_rel']:.2e} |" in report
 
 
+def test_the_committed_paper_results_are_no_older_than_their_script():
+    """results/paper/agreement.json names the clean commit `make paper` ran at (as the studies'
+    provenance does, tests/test_results.py): that commit is in this branch's history and no
+    later commit changed scripts/paper.py. The value check above holds numbers to 1e-8, which
+    stale panels can meet: results/paper went unregenerated from d5c043e to e390bba across
+    three changes of the script (the runs it plans, 45 a solver then 41)."""
+    import re
+    import shutil
+
+    commit = json.loads((ROOT / "results" / "paper" / "agreement.json").read_text())["commit"]
+    assert re.fullmatch(r"[0-9a-f]{40}", commit), f"made by {commit!r}, not a clean commit"
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True)
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists() or \
+            git("rev-parse", "HEAD").returncode != 0:
+        return  # a copy without its history (an sdist, a chroot's copy): the format only
+    assert git("merge-base", "--is-ancestor", commit, "HEAD").returncode == 0, \
+        f"results/paper was made by {commit[:10]}, not in this branch's history"
+    later = git("log", "--format=%h %s", f"{commit}..HEAD", "--", "scripts/paper.py").stdout
+    assert not later.strip(), ("results/paper is older than scripts/paper.py; rerun `make "
+                               f"paper` (changed since by: {later.splitlines()[0]})")
+
+
 def test_the_figures_on_dask_workers_are_the_serial_ones(tmp_path):
     """``--workers 2``: the runs a figure needs are planned (stand-ins), computed on the cluster,
     then the figure drawn; its panels' data are those of the serial script, byte for byte."""

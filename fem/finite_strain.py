@@ -185,13 +185,14 @@ class FiniteStrainSolver:
         if Case(config.case) is not Case.STATIC and not self.time_dependent:
             raise ConfigError(f"case = {config.case.value!r}: this solver is the static one; "
                               "growth and decay are ridge.fem.finite_zener's")
-        from ridge.meshes.defaults import legacy_resolved
+        from ridge.meshes.defaults import finite_reference_base
 
-        # [mesh] zeros from the fixed sizes this solver was verified on (ridge.meshes.defaults.LEGACY)
-        self.mesh_options = legacy_resolved(config.section("mesh"))
         self.options = config.section("finite")
         self.fem_options = config.section("fem")
         point = self.options.load == "point"
+        # [mesh] zeros from the fixed sizes this solver was verified on, with a zone resolving
+        # the load's width (ridge.meshes.defaults.finite_reference_base)
+        self.mesh_options = finite_reference_base(config.section("mesh"), None if point else p.m)
         if not point and TIP_K[-1] * p.m >= 0.5 * p.L:
             raise ConfigError(f"[load] m = {number(p.m)}: the finite-strain tip measurement samples up "
                               f"to {number(TIP_K[-1])} m; must be in (0, L/{number(2 * TIP_K[-1])}) = "

@@ -112,21 +112,28 @@ def refined(options, factor: float) -> dict:
     return table
 
 
-#: the finite-strain references' base mesh (ridge verify, the suite): the FEM's own sizes
-#: (:data:`LEGACY`) with a load zone of FINITE_LOAD_ZONE m at m/FINITE_LOAD_A. LEGACY has none:
-#: a Gaussian of width m = 1e-2 met elements of 6e-3 at 3m, where de Pascalis's profiles parted
-#: by 3 % in the slope between it and its 2x refinement (0.6 % with this zone, measured)
+#: the finite-strain FEM's mesh (its default, and the base of ridge verify's and the suite's
+#: references): the sizes it was verified on (:data:`LEGACY`) with a load zone of
+#: FINITE_LOAD_ZONE m at m/FINITE_LOAD_A. LEGACY has none: a Gaussian of width m = 1e-2 met
+#: elements of 6e-3 at 3m, where de Pascalis's profiles parted by 3 % in the slope between it
+#: and its 2x refinement (0.6 % with this zone, measured), and a run on LEGACY alone failed
+#: ridge verify (4 of 10 checks at G = 2.7, gamma = 1.33, m = 1e-2; it passes with the zone)
 FINITE_LOAD_ZONE = 3.0
 FINITE_LOAD_A = 5.0
 
 
-def finite_reference_base(options, m: float):
-    """The resolved base mesh of a finite-strain reference for a load of width ``m``, from
-    the default ``options`` (``MeshOptions()``; passed in: :mod:`ridge.meshes.options` imports
-    this module)."""
+def finite_reference_base(options, m: float | None):
+    """The resolved mesh of the finite-strain FEM for a load of width ``m`` (None: a point
+    load, which has no width to resolve) from ``[mesh]`` ``options`` (passed in:
+    :mod:`ridge.meshes.options` imports this module): :func:`legacy_resolved`, and where
+    ``options`` set neither ``load_radius`` nor ``h_load``, a load zone of elements of
+    ``max(m/FINITE_LOAD_A, h_min)`` within ``FINITE_LOAD_ZONE m``. ``MeshOptions()`` gives the
+    references' base mesh (:func:`ridge.verification.verifier.finite_reference`)."""
     import dataclasses
 
     base = legacy_resolved(options)
+    if m is None or options.load_radius or options.h_load:
+        return base
     h_load = max(m / FINITE_LOAD_A, base.h_min)
     return dataclasses.replace(base, load_radius=FINITE_LOAD_ZONE * m, h_load=h_load)
 

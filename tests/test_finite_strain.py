@@ -396,6 +396,42 @@ def _sets(overrides):
     return [a for o in overrides for a in ("--set", o)]
 
 
+def test_the_default_mesh_resolves_the_load_and_keeps_what_mesh_sets():
+    """[mesh] zeros: the sizes the solver was verified on (LEGACY) and a load zone of elements
+    of m/5 within 3m (ridge.meshes.defaults.finite_reference_base); an explicit zone, a coarser
+    h_min and a point load (no width) keep their own; the solver meshes with exactly that."""
+    from ridge.fem.factory import create
+    from ridge.meshes.defaults import LEGACY, finite_reference_base
+    from ridge.meshes.options import MeshOptions
+
+    zone = finite_reference_base(MeshOptions(), 1e-2)
+    assert (zone.load_radius, zone.h_load, zone.h_min) == (3e-2, 2e-3, LEGACY["h_min"])
+    assert finite_reference_base(MeshOptions(h_min=5e-3), 1e-2).h_load == 5e-3  # never finer
+    own = finite_reference_base(MeshOptions(load_radius=1e-12, h_load=2e-3), 1e-2)
+    assert (own.load_radius, own.h_load) == (1e-12, 2e-3)
+    assert finite_reference_base(MeshOptions(), None).load_radius == LEGACY["load_radius"]
+    cfg = load_config(None, ['solver="fem"', 'case="static"', "G=2.7", "gamma=1.33", "m=1e-2"]
+                      + FINITE)
+    p = cfg.params
+    solver = create(cfg, surface_grid(p.L, p.m, cfg.output.probes, 10, cfg.x_lo), None)
+    assert solver.mesh_options == zone
+
+
+def test_a_default_run_of_de_pascalis_case_passes_ridge_verify(tmp_path):
+    """G = 2.7, gamma = 1.33, m = 1e-2 on the default mesh: ridge verify (against the FEM on that
+    mesh refined 2x, with 3x their difference as its bound) passes. Without the load zone it
+    failed 4 of 10 checks (the slope at x = m 1.7 % off; measured). 14 s: three runs."""
+    out = tmp_path / "run"
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("")
+    proc = _cli(["run", str(cfg), "--out", str(out), "--quiet", *_sets(
+        ['solver="fem"', 'case="static"', "G=2.7", "gamma=1.33", "m=1e-2"] + FINITE)])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    proc = _cli(["verify", str(out)])
+    assert proc.returncode == 0 and "PASS (1336 points in 10 checks)" in proc.stdout, \
+        proc.stdout[-3000:] + proc.stderr[-2000:]
+
+
 def test_failed_continuation_exits_one_and_keeps_its_state(tmp_path):
     """One Newton iteration per step and no halving room: the first step cannot converge."""
     out = tmp_path / "run"

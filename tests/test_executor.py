@@ -567,3 +567,33 @@ def test_a_study_started_outside_the_main_guard_is_refused_in_one_line(tmp_path,
         assert r.returncode == 1 and r.stdout == ""
         assert (f"ConfigError: --workers 2: {path}:{refused_at} starts the study outside "
                 "`if __name__ == \"__main__\":`") in r.stderr.splitlines()[-1]
+
+
+def test_a_cluster_starts_no_more_workers_than_runs_and_says_when_they_outnumber_the_cores(
+        tmp_path, monkeypatch, capsys):
+    """``--workers 3`` for a sweep of two runs starts two workers (a third would only start,
+    import and stop); more workers than this process's cores is allowed (Dask allows it) and
+    said in one line, as the runs then share the cores and each worker holds its run's memory."""
+    import distributed
+
+    from ridge.runner import executor
+
+    started = []
+
+    class Counting(distributed.LocalCluster):
+        def __init__(self, *args, **kw):
+            started.append(kw["n_workers"])
+            super().__init__(*args, **kw)
+
+    monkeypatch.setattr(distributed, "LocalCluster", Counting)
+    monkeypatch.setattr(executor, "cores", lambda: 2)
+    two = SWEEP.replace("G = [0.1, 0.2, 0.3, 0.5]", "G = [0.1, 0.2]")
+    assert main(["run", str(write_sweep(tmp_path, two)), "--out", str(tmp_path / "sw"),
+                 "--quiet", "--workers", "3"]) == 0
+    assert started == [2]
+    err = capsys.readouterr().err
+    assert "ridge: warning: --workers 3 on a machine of 2 cores" in err
+    assert len(list((tmp_path / "sw").glob("G=*/summary.json"))) == 2
+    assert main(["run", str(write_sweep(tmp_path, two)), "--out", str(tmp_path / "sw2"),
+                 "--quiet", "--workers", "2"]) == 0
+    assert started == [2, 2] and "warning" not in capsys.readouterr().err

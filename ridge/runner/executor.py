@@ -312,6 +312,14 @@ def run_task(task: Task, alone: bool = False) -> Outcome:
         return Outcome(task.name, "refused", None, str(exc), _worker_facts(alone))
 
 
+def cores() -> int:
+    """The cores this process may run on (its affinity: a batch job's share, not the machine's)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
 def check_workers(workers, scheduler) -> None:
     """The one rule for ``--workers`` and ``--scheduler`` (one line naming the bad value)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -353,6 +361,10 @@ class Executor:
                     "\"__main__\":`; every worker imports the main script again and would start "
                     "it again: put the study under that guard (docs/guide/studies.md)")
             start_worker_server()  # the workers' server imports while this process goes on
+            if scheduler is None and workers > cores():
+                print(f"ridge: warning: --workers {workers} on a machine of {cores()} cores: the "
+                      "runs share the cores (each slower than alone) and each worker holds its "
+                      "run's memory", file=sys.stderr, flush=True)
         if self.parallel:  # refuse a missing Dask before the study writes anything
             _import_distributed(f"--scheduler {scheduler}" if scheduler else f"--workers {workers}")
 
@@ -410,8 +422,10 @@ class Executor:
         bar.update(outcome)
         return outcome
 
-    def _client(self):
-        """``(client, cluster)``: connected to ``--scheduler``, or to a new local cluster."""
+    def _client(self, runs: int | None = None):
+        """``(client, cluster)``: connected to ``--scheduler``, or to a new local cluster of
+        ``--workers`` workers, no more than ``runs`` (a worker without a run would only start,
+        import and stop)."""
         import logging
 
         import dask
@@ -438,7 +452,8 @@ class Executor:
                               "distributed.worker.profile.enabled": False,
                               "distributed.worker.multiprocessing-method": method,
                               "distributed.nanny.pre-spawn-environ": environ}):
-            cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1,
+            n = self.workers if runs is None else max(1, min(self.workers, runs))
+            cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1,
                                                processes=True, dashboard_address=":0",
                                                silence_logs=logging.CRITICAL)
         return distributed.Client(cluster), cluster
@@ -452,7 +467,7 @@ class Executor:
         from ridge.runner.output import disk_full
 
         mine = self._open is None
-        client, cluster = self._client() if mine else self._open
+        client, cluster = self._client(len(tasks)) if mine else self._open
         self.dashboard = _dashboard(client)
         bar = RunCounter(len(tasks), desc, progress, self.dashboard)
         outcomes: list[Outcome | None] = [None] * len(tasks)

@@ -6,7 +6,8 @@
                                                               # prestretch | growth | dead
 
 1. ``small``: the small-load coefficient ``c`` of ``(u_f − u_l)/u_l ≈ c γ`` at the tip
-   (``u_y(0)``), finite against the linear FEM on the same mesh, where ``γ²/(8 G m) ≪ 1``;
+   (``u_y(0)``), finite against the linear FEM on the same mesh and element (the finite
+   solver's, written out for both: :func:`same_mesh`), where ``γ²/(8 G m) ≪ 1``;
    at ``G = 1, m = 1e-2`` (test mesh) and the paper's ``G = 0.1, m = 1e-4`` (default mesh).
    (The growth history's coefficient: part 5.)
 2. ``time``: wall time of one static finite-strain solve at the default mesh (in process,
@@ -82,6 +83,7 @@ def small_load(results):
              "G=0.1,m=1e-4 (default mesh)": ["G=0.1", "m=1e-4"]}
     out = {}
     for name, base in cases.items():
+        base = same_mesh(base)
         gammas = [1e-3, 2e-3, 4e-3, 8e-3]
         rel = []
         for g in gammas:
@@ -245,6 +247,20 @@ def prestretch(results):
     table.close()
 
 
+def same_mesh(overrides) -> list[str]:
+    """``overrides`` with the finite-strain FEM's resolved mesh written out (every size, its
+    load zone: ridge.meshes.defaults.finite_reference_base) and P2: the linear FEM would fill
+    the same zeros from the physics, on P3 by default, so a difference of the two solvers would
+    hold their meshes' difference (an offset of 3e-4 in u_y(0) at gamma -> 0, measured: the
+    observed order came out -0.23 instead of 1). On one mesh and element the finite solver's
+    linearisation is the linear discrete problem, and the difference is the physics' O(gamma)."""
+    from ridge.meshes.defaults import finite_reference_base, refined
+
+    cfg = load_config(None, ['solver="fem"', 'case="static"'] + list(overrides))
+    mesh = refined(finite_reference_base(cfg.section("mesh"), cfg.params.m), 1.0)
+    return list(overrides) + [f"mesh.{k}={v!r}" for k, v in mesh.items()] + ["fem.degree=2"]
+
+
 def march(overrides):
     from ridge.fem.factory import create
     from ridge.runner.driver import time_grid
@@ -267,8 +283,8 @@ def growth(results, paper=True):
     """1. The small-load coefficient of the finite-strain Zener's growth history against the
     linear FEM's (test mesh, a short grid to t = 30). 2. The paper's growth case (default mesh
     and time grid) in finite strain: wall time, with the point load and with the Gaussian."""
-    small = ['case="growth"', "G=1", "m=1e-2", "mesh.h_min=2e-3", "mesh.rate=0.4",
-             "time.t_end=30", "time.dt_first=1e-3", "time.steps_per_block=2", "time.dt_max=4",
+    small = same_mesh(["G=1", "m=1e-2", "mesh.h_min=2e-3", "mesh.rate=0.4"]) + [
+             'case="growth"', "time.t_end=30", "time.dt_first=1e-3", "time.steps_per_block=2", "time.dt_max=4",
              "output.snapshots=[0.0,30.0]", "output.fields=false"]
     rows, coef = [], {}
     for g in (1e-3, 4e-3):

@@ -14,7 +14,8 @@
 #      makes the same mesh from the same [mesh] settings, so runs on different FEniCSx
 #      releases are comparable and share mesh-cache keys) and pyvista (not in Debian 12),
 #      under a constraints file pinning Debian's numpy, scipy, petsc4py, mpi4py and
-#      matplotlib, so pip can never replace them.
+#      matplotlib, so pip can never replace them, and holding what pip adds (markdown-it-py,
+#      via pyvista's CLI) to what Debian's Sphinx and myst-parser require.
 #   4. The project itself, editable, for the `ridge` console script.
 #   5. A Jupyter kernel for the venv, named $KERNEL_NAME (the kernelspec of examples/*.ipynb),
 #      under the venv (--sys-prefix: .venv/share/jupyter/kernels/), so a notebook opened by the
@@ -72,15 +73,29 @@ if [ ! -x "$VENV/bin/python" ]; then
   /usr/bin/python3 -m venv --system-site-packages "$VENV"
 fi
 
-# Pin every Debian-provided core package at the version Debian installed.
+# Pin every Debian-provided core package at the version Debian installed, and hold pip to what
+# Debian's book stack (Sphinx, myst-parser) requires of the packages it shares with PyPI's: pyvista
+# pulls cyclopts -> rich -> markdown-it-py, and unconstrained pip put markdown-it-py 4.4 into the
+# venv beside Debian 12's myst-parser 0.18.1 (which requires < 3.0) with a resolver ERROR in the
+# log; constrained it takes 2.2.0, which satisfies both (Debian 13's 3.0.0 already does).
 constraints="$VENV/constraints.txt"
 "$VENV/bin/python" - > "$constraints" <<'PY'
 import importlib.metadata as md
+from packaging.requirements import Requirement
 for name in ("numpy", "scipy", "petsc4py", "mpi4py", "matplotlib", "meshio"):
     try:
         print(f"{name}=={md.version(name)}")
     except md.PackageNotFoundError:
         pass
+for dist in ("sphinx", "myst-parser", "mdit-py-plugins", "nbsphinx"):
+    try:
+        requires = md.requires(dist) or []
+    except md.PackageNotFoundError:
+        continue
+    for line in requires:
+        req = Requirement(line)
+        if req.marker is None and req.specifier:  # unconditional and versioned
+            print(f"{req.name}{req.specifier}")
 PY
 
 need_pip=0
@@ -89,6 +104,19 @@ for p in "${PYPI_PACKAGES[@]}"; do  # installed at the pinned version (name==ver
 n, v = sys.argv[1].split('==')
 sys.exit(m.version(n) != v)" "$p" 2>/dev/null || need_pip=1
 done
+# ... and nothing installed outside the constraints (a venv made before they held markdown-it-py)?
+"$VENV/bin/python" - "$constraints" <<'PY' || need_pip=1
+import importlib.metadata as md, sys
+from packaging.requirements import Requirement
+for line in open(sys.argv[1]):
+    req = Requirement(line)
+    try:
+        version = md.version(req.name)
+    except md.PackageNotFoundError:
+        continue
+    if not req.specifier.contains(version, prereleases=True):
+        sys.exit(f"bootstrap: {req.name} {version} is outside the constraint {req.specifier}")
+PY
 if ((need_pip)); then
   echo "bootstrap: installing from PyPI: ${PYPI_PACKAGES[*]} (constrained by $constraints)"
   retry "$VENV/bin/pip" install -q --disable-pip-version-check --retries 5 -c "$constraints" \

@@ -76,3 +76,28 @@ def test_exit_codes_page_lists_the_codes_main_returns():
     cli = (ROOT / "ridge" / "cli.py").read_text()
     for code in codes[1:]:
         assert f"return {code}" in cli    # main's own returns
+
+
+@pytest.mark.parametrize("dist", ["sphinx", "myst-parser", "mdit-py-plugins", "nbsphinx"])
+def test_the_environment_holds_what_the_book_stack_requires(dist):
+    """`make docs` runs Debian's Sphinx and myst-parser in the venv, beside what pip installed for
+    gmsh and pyvista: every versioned requirement of theirs must hold there. It did not on a new
+    Debian 12 machine (pyvista -> cyclopts -> rich put markdown-it-py 4.4 beside myst-parser 0.18.1,
+    which requires < 3.0, with a resolver ERROR in bootstrap's log), until scripts/bootstrap.sh
+    held pip to these requirements in its constraints file."""
+    import importlib.metadata as md
+    from packaging.requirements import Requirement
+
+    broken = []
+    for line in md.requires(dist) or []:
+        req = Requirement(line)
+        if req.marker is not None or not req.specifier:
+            continue
+        try:
+            version = md.version(req.name)
+        except md.PackageNotFoundError:
+            broken.append(f"{req.name} missing")
+            continue
+        if not req.specifier.contains(version, prereleases=True):
+            broken.append(f"{req.name} {version} outside {req.specifier}")
+    assert not broken, f"{dist} {md.version(dist)}: {broken}"

@@ -11,10 +11,13 @@ The sweep: ``configs/fem_growth.toml`` (the paper's growth case, the default P3 
 is warmed by one static run first, so neither timing pays for gmsh). Timed end to end as a user
 runs it: ``ridge run … --quiet`` against ``ridge run … --quiet --workers 2``, each a fresh
 process (its imports, and the parallel one the start and stop of its cluster, included),
-serial and parallel alternating ``--repeats`` times (a shared machine's load drifts).
+serial and parallel alternating ``--repeats`` times (a shared machine's load drifts), and after
+each pair the same sweep split by hand (``by_hand_s``): ``--workers`` serial ``ridge run``
+processes started at once, each on its share of the points — the speed-up the host allows a
+process per core, with no scheduler at all (:func:`by_hand`).
 Reported: the wall times, the speed-up of the medians (issue 31's target: >= 1.7x on 2
-workers on this 2-core machine), whether every ``history.csv`` is byte-identical between the
-two, the memory of each worker process after each of its runs (one more parallel sweep
+workers on this 2-core machine; ``by_hand_speedup_of_medians`` beside it), whether every
+``history.csv`` is byte-identical between the three, the memory of each worker process after each of its runs (one more parallel sweep
 through :class:`ridge.runner.executor.Executor`, which returns it): the C heap still allocated
 (``heap_mb``, glibc's ``mallinfo2``: flat means the FEM frees what it allocates) and the
 resident size (``rss_mb``: the embedded cluster's workers, in one glibc arena, keep the heap a
@@ -59,23 +62,44 @@ from ridge.runner.output import atomic_write_text, write_study_json  # noqa: E40
 OUT = ROOT / "results" / "dask"
 
 
-def sweep_sets(points: int, t_end: float, extra: list[str] = ()) -> list[str]:
-    gammas = [round(0.1 + 0.05 * i, 4) for i in range(points)]
+def sweep_gammas(points: int) -> list[float]:
+    return [round(0.1 + 0.05 * i, 4) for i in range(points)]
+
+
+def sweep_sets(gammas: list[float], t_end: float, extra: list[str] = ()) -> list[str]:
     return [f"time.t_end={t_end!r}", f"output.snapshots=[0.0, {t_end!r}]", "output.fields=false",
             *extra, f"sweep.gamma={gammas!r}"]
 
 
-def cli_sweep(sets: list[str], folder: Path, workers: int) -> tuple[float, dict]:
-    """Wall seconds of ``ridge run`` of the sweep into ``folder``, a fresh process, and when its
-    runs ran (:func:`timeline`)."""
+def ridge_run(sets: list[str], folder: Path, workers: int) -> list[str]:
+    """The ``ridge run`` command of the sweep into ``folder``."""
     cmd = [str(Path(sys.executable).parent / "ridge"), "run",
            str(ROOT / "configs" / "fem_growth.toml"), "--out", str(folder), "--quiet",
            "--workers", str(workers)]
     for s in sets:
         cmd += ["--set", s]
+    return cmd
+
+
+def cli_sweep(sets: list[str], folder: Path, workers: int) -> tuple[float, dict]:
+    """Wall seconds of ``ridge run`` of the sweep into ``folder``, a fresh process, and when its
+    runs ran (:func:`timeline`)."""
     t0, wall0 = time.perf_counter(), time.time()
-    subprocess.run(cmd, check=True)
+    subprocess.run(ridge_run(sets, folder, workers), check=True)
     return time.perf_counter() - t0, timeline(folder, wall0)
+
+
+def by_hand(parts: list[list[str]], folders: list[Path]) -> float:
+    """Wall seconds of the sweep split by hand: one serial ``ridge run`` process per part of its
+    points, all started at once (what a user without a scheduler does in two terminals). The
+    workers pay what Dask's do — each its own start, imports and first run, and the machine's
+    contention between them — but nothing for scheduling: the speed-up of this split is what
+    the host allows, against which the cluster's is read."""
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen(ridge_run(sets, folder, 1)) for sets, folder in zip(parts, folders)]
+    if any(p.wait() for p in procs):
+        raise SystemExit("bench_dask: a by-hand part failed")
+    return time.perf_counter() - t0
 
 
 def timeline(folder: Path, wall0: float) -> dict:
@@ -123,10 +147,12 @@ def main(argv=None) -> int:
     ap.add_argument("--name", default="bench", help="the result files' stem (default bench)")
     args = ap.parse_args(argv)
     out = Path(args.out)
-    sets = sweep_sets(args.points, args.t_end, args.set)
+    gammas = sweep_gammas(args.points)
+    sets = sweep_sets(gammas, args.t_end, args.set)
+    parts = [sweep_sets(gammas[w::args.workers], args.t_end, args.set) for w in range(args.workers)]
     config = load_config(ROOT / "configs" / "fem_growth.toml", sets)
     load0 = os.getloadavg()
-    serial_s, parallel_s, identical = [], [], []
+    serial_s, parallel_s, hand_s, identical = [], [], [], []
     serial_lines, parallel_lines, bounds = [], [], []
     with tempfile.TemporaryDirectory(prefix="ridge-bench-dask-") as tmp:
         tmp = Path(tmp)
@@ -140,10 +166,14 @@ def main(argv=None) -> int:
             t, line = cli_sweep(sets, tmp / f"parallel{r}", args.workers)
             parallel_s.append(t)
             parallel_lines.append(line)
+            hands = [tmp / f"hand{r}-{w}" for w in range(args.workers)]
+            hand_s.append(by_hand(parts, hands))
             a, b = histories(tmp / f"serial{r}"), histories(tmp / f"parallel{r}")
-            identical.append(len(a) == args.points and a == b)
+            c = {k: v for h in hands for k, v in histories(h).items()}
+            identical.append(len(a) == args.points and a == b == c)
             print(f"repeat {r}: serial {serial_s[-1]:.1f} s, --workers {args.workers} "
-                  f"{parallel_s[-1]:.1f} s, histories identical: {identical[-1]}", flush=True)
+                  f"{parallel_s[-1]:.1f} s, by hand {hand_s[-1]:.1f} s, histories identical: "
+                  f"{identical[-1]}", flush=True)
         t0 = time.perf_counter()
         with Executor(args.workers).session():  # the fixed cost: a cluster started and stopped
             t1 = time.perf_counter()
@@ -172,6 +202,8 @@ def main(argv=None) -> int:
                   "vary": "load.gamma", "set": args.set, "steps": [(o.summary or {}).get("steps") for o in parallel]},
         "workers": args.workers, "repeats": args.repeats,
         "serial_s": serial_s, "parallel_s": parallel_s, "speedup_of_medians": speedup,
+        "by_hand_s": hand_s,
+        "by_hand_speedup_of_medians": statistics.median(serial_s) / statistics.median(hand_s),
         "target_speedup": 1.7, "cluster_seconds": cluster_s,
         "first_run_start_s": {"serial": statistics.median(x["first_start_s"] for x in serial_lines),
                               "parallel": statistics.median(x["first_start_s"]
@@ -195,6 +227,7 @@ def main(argv=None) -> int:
     write_study_json(out / f"{args.name}.json", result)
     atomic_write_text(out / memory, "\n".join(rows) + "\n")
     print(json.dumps({k: result[k] for k in ("serial_s", "parallel_s", "speedup_of_medians",
+                                             "by_hand_s", "by_hand_speedup_of_medians",
                                              "first_run_start_s", "amdahl",
                                              "cluster_seconds", "median_run_wall_s",
                                              "history_identical", "statuses",

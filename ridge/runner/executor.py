@@ -145,21 +145,22 @@ def cores() -> int:
 
 
 def _keep_freed_mb() -> float:
-    """A quarter of this machine's memory per core, in MB (1024 where the system does not say):
-    what a one-arena worker may keep of the heap its runs freed (:data:`KEEP_FREED_MB`)."""
+    """Half this machine's memory per core, in MB (1024 where the system does not say): what a
+    one-arena worker may keep of the heap its runs freed (:data:`KEEP_FREED_MB`)."""
     try:
         total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return 1024.0
-    return total / cores() / 4 / 2**20
+    return total / cores() / 2 / 2**20
 
 
 #: the freed heap (:func:`heap_freed_mb`, MB) a one-arena worker keeps for its next run; above
-#: it the worker gives it back (:func:`_worker_facts`). A quarter of the memory per core (3 GB
-#: on this project's 24 GB, 2-core machine): 1 GB before, which the heaviest benchmarked runs
-#: (``mesh.rate=0.05``, about 2.3 GB freed) exceeded, and giving theirs back cost the later runs
-#: of each worker 15-20 % side by side (the eight-run sweep on two workers 82.1 s against 75.4 s,
-#: medians of five pairs alternating, every pair faster kept; scripts/bench_dask.py)
+#: it the worker gives it back (:func:`_worker_facts`). Half the memory per core (5.9 GB on this
+#: project's 24 GB, 2-core machine); it was 1 GB, which the heaviest benchmarked runs
+#: (``mesh.rate=0.05``: 3.4 GB freed, 2.5 GB resident) exceeded, and giving theirs back cost
+#: every later run of each worker side by side: eight such runs on two workers took 75.8 s kept
+#: against 82.1 s given back (medians of seven alternating pairs, in both orders; every pair
+#: faster kept; scripts/bench_dask.py's by-hand split took 69 s the same day)
 KEEP_FREED_MB = _keep_freed_mb()
 
 
@@ -178,8 +179,7 @@ def _worker_facts(worker: bool = False) -> dict:
     (:func:`one_arena`) the next run reuses the heap the last one freed, and giving it back
     made every run fault it in again (``mesh.rate=0.1``, one worker, eight runs of 5 s: 1.06
     million page faults and 4.2 s of system time, against 23 thousand and 0.4 s kept; the sweep
-    5-8 % faster; ``mesh.rate=0.05`` on two workers side by side, each run after a worker's
-    first 15-20 % faster): the worker keeps up to :data:`KEEP_FREED_MB` of it, and beyond that
+    5-8 % faster; ``mesh.rate=0.05``, eight runs on two workers side by side: 4-8 % faster): the worker keeps up to :data:`KEEP_FREED_MB` of it, and beyond that
     gives it back. Kept, glibc's heap fragments and grows to a plateau (``mesh.rate=0.05``:
     resident 2.5 -> 3.6 GB over four runs, 31 MB allocated after each)."""
     if worker:

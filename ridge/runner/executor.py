@@ -179,7 +179,8 @@ def _worker_facts(worker: bool = False) -> dict:
     (:func:`one_arena`) the next run reuses the heap the last one freed, and giving it back
     made every run fault it in again (``mesh.rate=0.1``, one worker, eight runs of 5 s: 1.06
     million page faults and 4.2 s of system time, against 23 thousand and 0.4 s kept; the sweep
-    5-8 % faster; ``mesh.rate=0.05``, eight runs on two workers side by side: 4-8 % faster): the worker keeps up to :data:`KEEP_FREED_MB` of it, and beyond that
+    5-8 % faster; ``mesh.rate=0.05``, eight runs on two workers side by side: 4-8 % faster):
+    the worker keeps up to :data:`KEEP_FREED_MB` of it, and beyond that
     gives it back. Kept, glibc's heap fragments and grows to a plateau (``mesh.rate=0.05``:
     resident 2.5 -> 3.6 GB over four runs, 31 MB allocated after each)."""
     if worker:

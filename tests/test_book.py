@@ -78,26 +78,48 @@ def test_exit_codes_page_lists_the_codes_main_returns():
         assert f"return {code}" in cli    # main's own returns
 
 
-@pytest.mark.parametrize("dist", ["sphinx", "myst-parser", "mdit-py-plugins", "nbsphinx"])
-def test_the_environment_holds_what_the_book_stack_requires(dist):
-    """`make docs` runs Debian's Sphinx and myst-parser in the venv, beside what pip installed for
-    gmsh and pyvista: every versioned requirement of theirs must hold there. It did not on a new
-    Debian 12 machine (pyvista -> cyclopts -> rich put markdown-it-py 4.4 beside myst-parser 0.18.1,
-    which requires < 3.0, with a resolver ERROR in bootstrap's log), until scripts/bootstrap.sh
-    held pip to these requirements in its constraints file."""
+def test_the_environment_holds_what_the_project_and_its_book_stack_require():
+    """Every requirement of ridge-toolkit holds where the tests run, and so does every requirement
+    of those, down the whole tree: unconditional ones must be installed at a version they allow;
+    an extra's ([fem], [docs], ...) must be, where its distribution is installed at all. `make
+    docs` runs Debian's Sphinx and myst-parser (the [docs] extra) in the venv beside what pip
+    installed for gmsh and pyvista, and on a new Debian 12 machine pyvista -> cyclopts -> rich put
+    markdown-it-py 4.4 beside myst-parser 0.18.1, which requires < 3.0 (a resolver ERROR in
+    bootstrap's log), until scripts/bootstrap.sh held pip to these requirements in its constraints
+    file. On the pip stage (PyPI's FEniCSx wheel, no book stack) the same walk checks what pip
+    installed for [fem,test,dask]. Debian's own packages outside this tree are not checked (Debian
+    12's PyGObject declares pycairo, which python3-gi does not pull in)."""
     import importlib.metadata as md
     from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
 
-    broken = []
-    for line in md.requires(dist) or []:
-        req = Requirement(line)
-        if req.marker is not None or not req.specifier:
-            continue
+    def installed(name):
         try:
-            version = md.version(req.name)
+            return md.version(name)
         except md.PackageNotFoundError:
-            broken.append(f"{req.name} missing")
+            return None
+
+    root = md.distribution("ridge-toolkit")
+    extras = root.metadata.get_all("Provides-Extra") or []
+    todo, seen, broken = [("ridge-toolkit", extras)], set(), []
+    while todo:
+        dist, with_extras = todo.pop()
+        if canonicalize_name(dist) in seen:
             continue
-        if not req.specifier.contains(version, prereleases=True):
-            broken.append(f"{req.name} {version} outside {req.specifier}")
-    assert not broken, f"{dist} {md.version(dist)}: {broken}"
+        seen.add(canonicalize_name(dist))
+        for line in md.requires(dist) or []:
+            req = Requirement(line)
+            envs = [{"extra": e} for e in ["", *with_extras]]
+            if req.marker is not None and not any(req.marker.evaluate(e) for e in envs):
+                continue
+            optional = req.marker is not None and not req.marker.evaluate({"extra": ""})
+            version = installed(req.name)
+            if version is None:
+                if not optional:
+                    broken.append(f"{dist} requires {req}: {req.name} missing")
+                continue
+            if req.specifier and not req.specifier.contains(version, prereleases=True):
+                broken.append(f"{dist} requires {req}: {req.name} is {version}")
+            todo.append((req.name, sorted(req.extras)))
+    assert len(seen) > 10, f"the walk reached only {sorted(seen)}"    # never passes on nothing
+    assert not broken, "; ".join(broken)

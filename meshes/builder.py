@@ -247,14 +247,29 @@ def mesh_quality(points: np.ndarray, triangles: np.ndarray) -> dict:
 
 
 def export_xdmf(msh: Path) -> Path:
-    """Write the triangles of ``msh`` with their physical tags to ``.xdmf`` (meshio)."""
+    """Write the triangles of ``msh`` with their physical tags to ``.xdmf`` (meshio) and its
+    ``.h5``, atomically: both are written into a folder of this process's beside them, then moved
+    into place, the ``.h5`` first (the ``.xdmf`` names it by its basename, so it is whole by the
+    time a reader finds the ``.xdmf``). Two runs building one cold-cached mesh at once (a sweep on
+    two workers) had both written the ``.h5`` in place, and HDF5's file lock failed one of them
+    (``BlockingIOError: unable to lock file``)."""
     import meshio
 
     out = msh.with_suffix(".xdmf")
-    with contextlib.redirect_stdout(io.StringIO()):  # meshio's msh reader prints a blank line
-        m = meshio.read(msh)
+    part = msh.parent / f".{msh.stem}.{os.getpid()}.part"
+    part.mkdir(exist_ok=True)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # meshio's msh reader prints a blank line
+            m = meshio.read(msh)
         tri = m.get_cells_type("triangle")
-        meshio.write(out, meshio.Mesh(points=m.points[:, :2], cells=[("triangle", tri)]))
+        layer = meshio.Mesh(points=m.points[:, :2], cells=[("triangle", tri)])
+        meshio.write(part / out.name, layer)
+        os.replace(part / out.with_suffix(".h5").name, out.with_suffix(".h5"))
+        os.replace(part / out.name, out)
+    finally:
+        for left in part.iterdir():
+            left.unlink()
+        part.rmdir()
     return out
 
 

@@ -74,6 +74,39 @@ def test_groups_cover_the_boundary_and_the_cache_is_reused(tmp_path):
     assert (tmp_path / info["file"].split("/")[-1]).with_suffix(".xdmf").exists()
 
 
+def test_the_xdmf_export_is_atomic_beside_another_writer_of_the_same_mesh(tmp_path):
+    """Two runs that build one cold-cached mesh at once (a sweep's first runs on two workers)
+    both export its XDMF. Written in place, the second writer's HDF5 could not lock the ``.h5``
+    the first held (``BlockingIOError: unable to lock file``; a run failed and Dask's retry hid
+    it, costing a whole run). Here another process holds that lock throughout the export: the
+    export must still succeed and leave a whole, readable pair and nothing else."""
+    import subprocess
+    import sys
+
+    import meshio
+
+    from ridge.meshes.builder import build_msh, cache_path, export_xdmf
+
+    opts = MeshOptions(h_min=1e-3, rate=0.5, h_max=0.5).resolved(m=1e-4, G_max=100.1, degree=2)
+    msh = cache_path(opts, 50.0, tmp_path)
+    cells = build_msh(opts, 50.0, msh)["cells"]
+    h5 = msh.with_suffix(".h5")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, h5py, time\n"
+         "f = h5py.File(sys.argv[1], 'w'); print('held', flush=True); time.sleep(60)", str(h5)],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        out = export_xdmf(msh)
+    finally:
+        holder.kill()
+        holder.wait()
+        holder.stdout.close()
+    assert meshio.read(out).get_cells_type("triangle").shape == (cells, 3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        msh.with_suffix(s).name for s in (".msh", ".xdmf", ".h5"))
+
+
 def test_layered_strip_is_structured_layers_under_the_top(tmp_path):
     """``[mesh] top_h``: over |x| <= top_extent every node down to top_depth lies on one of the
     strip's lines y = 0, −y_1, …, −top_depth (the first top_h thick, growing by 1 + top_rate),

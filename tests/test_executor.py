@@ -103,9 +103,10 @@ def test_a_running_scheduler_with_two_workers_gives_the_same_results(serial, tmp
 
 
 def test_a_worker_killed_mid_run_is_resumed_elsewhere_and_the_sweep_completes(serial, tmp_path,
-                                                                               monkeypatch):
+                                                                               monkeypatch, capsys):
     """The worker running G=0.2 dies by SIGKILL at step 12 (after the checkpoint of step 10);
-    the scheduler runs it again on a live worker, which resumes it from that checkpoint."""
+    the scheduler runs it again on a live worker, which resumes it from that checkpoint; the
+    study says so in one line (Dask's retry would otherwise leave no trace)."""
     monkeypatch.setenv("RIDGE_INJECT_KILL", "G=0.2:12")  # inherited by the worker processes
     assert main(["run", str(write_sweep(tmp_path)), "--out", str(tmp_path / "sw"), "--quiet",
                  "--workers", "2"]) == 0
@@ -113,6 +114,33 @@ def test_a_worker_killed_mid_run_is_resumed_elsewhere_and_the_sweep_completes(se
     assert summary["resumed_from_step"] == 10
     assert files(tmp_path / "sw") == files(serial)
     assert (tmp_path / "sw" / "sweep.csv").read_bytes() == (serial / "sweep.csv").read_bytes()
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "was run" in ln]
+    assert len(warned) == 1 and warned[0].startswith("ridge: warning: G=0.2 was run 2 times "
+                                                     "(attempt 1 lost its worker (pid ")
+
+
+def test_a_run_that_raises_once_is_retried_and_the_study_says_so(serial, tmp_path, monkeypatch,
+                                                                  capsys):
+    """G=0.3 raises at step 12 on its first attempt only (a transient fault, as the mesh cache's
+    HDF5 lock was when two workers built one mesh at once): Dask runs it again, it resumes from
+    its checkpoint and the sweep ends as the serial one; the warning says which run, how often
+    and the first attempt's error, and the outcome keeps it."""
+    from ridge.runner.config import load_config
+    from ridge.runner.driver import sweep_points
+    from ridge.runner.executor import Executor, Task
+
+    monkeypatch.setenv("RIDGE_INJECT_RAISE", "G=0.3:12")
+    config = load_config(write_sweep(tmp_path))
+    tasks = [Task(name, cfg, tmp_path / "sw" / name) for name, _, cfg in sweep_points(config)]
+    outcomes = Executor(2).map(tasks, progress=False)
+    assert [o.status for o in outcomes] == ["ok"] * 4
+    assert [o.retried for o in outcomes] == [
+        [], [], ["raised RuntimeError: injected transient fault in G=0.3 at step 12"], []]
+    assert outcomes[2].summary["resumed_from_step"] == 10
+    assert files(tmp_path / "sw") == files(serial)
+    err = capsys.readouterr().err.strip()
+    assert err == ("ridge: warning: G=0.3 was run 2 times (attempt 1 raised RuntimeError: "
+                   "injected transient fault in G=0.3 at step 12); its result is attempt 2's")
 
 
 BAD = ('case = "static"\nsolver = "bem"\n[geometry]\nL = 100.0\n[output]\nprobes = [0.01]\n'
@@ -211,7 +239,7 @@ def test_workers_without_dask_refuse_in_one_line_saying_how_to_get_it(tmp_path, 
     assert main(["run", str(write_sweep(tmp_path)), "--out", str(tmp_path / "sw"), "--quiet",
                  "--workers", "2"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "python3-distributed" in err and "ridge[dask]" in err
+    assert err.count("\n") == 0 and "python3-distributed" in err and "ridge-toolkit[dask]" in err
     assert not (tmp_path / "sw").exists()
 
 

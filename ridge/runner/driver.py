@@ -140,12 +140,19 @@ def _write_checkpoint(out: Path, step: int, t: float, profile, state: dict, fp: 
 def _fault_injection(step: int, out: Path, resumed: bool) -> None:
     """``RIDGE_INJECT_FAULT=rank:step`` raises on that rank at that step (hardening tests);
     ``RIDGE_INJECT_KILL=folder:step`` SIGKILLs the process running the run in a folder of that
-    name at that step, unless the run was resumed (a study's worker dying mid-run, once)."""
+    name at that step, unless the run was resumed (a study's worker dying mid-run, once);
+    ``RIDGE_INJECT_RAISE=folder:step`` raises there instead, unless resumed (a transient
+    failure, once)."""
     spec = os.environ.get("RIDGE_INJECT_FAULT")
     if spec:
         rank, at = (int(v) for v in spec.split(":"))
         if rank == mpi.rank() and at == step:
             raise RuntimeError(f"injected fault on rank {rank} at step {step}")
+    once = os.environ.get("RIDGE_INJECT_RAISE")
+    if once and not resumed:
+        name, at = once.rsplit(":", 1)
+        if name == out.name and int(at) == step:
+            raise RuntimeError(f"injected transient fault in {name} at step {step}")
     kill = os.environ.get("RIDGE_INJECT_KILL")
     if kill and not resumed:
         name, at = kill.rsplit(":", 1)

@@ -81,7 +81,7 @@ class ClusterLost(RuntimeError):
 #: what a run of a study can end as
 STATUSES = ("ok", "failed", "refused", "error")
 DASK_MISSING = ("needs Dask's distributed scheduler, which is not installed; install it with "
-                "`apt-get install python3-distributed` (Debian 12) or `pip install 'ridge[dask]'`, "
+                "`apt-get install python3-distributed` (Debian 12) or `pip install 'ridge-toolkit[dask]'`, "
                 "or run serially with --workers 1")
 
 
@@ -104,6 +104,9 @@ class Outcome:
     summary: dict | None = None
     error: str | None = None
     worker: dict = field(default_factory=dict)
+    #: why each earlier attempt at this run ended, when the cluster ran it more than once (a
+    #: worker lost, or an unexpected exception Dask retried): :func:`_earlier_attempts`
+    retried: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -316,6 +319,7 @@ def run_task(task: Task, alone: bool = False) -> Outcome:
     if alone:  # a worker: ffcx's logging.basicConfig() (at its import) would print its INFO logs
         import logging
         logging.getLogger("distributed").propagate = False
+        _tell_the_study(None)
     try:
         with warnings.catch_warnings(), (mpi.solo() if alone else contextlib.nullcontext()):
             warnings.simplefilter("ignore")
@@ -334,6 +338,52 @@ def run_task(task: Task, alone: bool = False) -> Outcome:
         return Outcome(task.name, "failed", summary, str(exc), _worker_facts(alone))
     except ConfigError as exc:
         return Outcome(task.name, "refused", None, str(exc), _worker_facts(alone))
+    except Exception as exc:  # the executor retries it: say why first, Dask will not keep it
+        if alone:
+            _tell_the_study(f"raised {type(exc).__name__}: {exc}")
+        raise
+
+
+#: the topic of the structured events (``distributed.Worker.log_event``) a worker sends at the
+#: start of each attempt at a run and when one raises
+ATTEMPTS = "ridge-attempt"
+
+
+def _tell_the_study(error: str | None) -> None:
+    """In a Dask worker: the event (topic :data:`ATTEMPTS`) that an attempt at the task it is
+    running started (``error`` None) or raised ``error``. Dask runs a task again after its worker
+    died or it raised, up to :data:`RETRIES` times, and keeps neither fact once an attempt
+    succeeds; a run that fails once and then passes (a race, a flaky file system) must not pass
+    unseen: :func:`_earlier_attempts` reads these back. Outside a worker: nothing."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+        worker.log_event(ATTEMPTS, {"key": worker.get_current_task(), "pid": os.getpid(),
+                                    "error": error})
+    except Exception:  # not in a worker's task (ValueError), or no distributed: no one to tell
+        pass
+
+
+def _earlier_attempts(client, keys: dict) -> dict[int, list[str]]:
+    """``{task index: [why attempt 1 ended, ...]}`` for every task of ``keys`` (its Dask key ->
+    its index) that was attempted more than once, from the workers' :data:`ATTEMPTS` events:
+    an attempt followed by its error raised it, one followed by nothing lost its worker."""
+    started: dict[int, list[dict]] = {}
+    try:
+        events = client.get_events(ATTEMPTS)
+    except Exception:  # a courtesy, as the dashboard's address: never fail a study over it
+        return {}
+    for _, msg in events:
+        i = keys.get(msg.get("key")) if isinstance(msg, dict) else None
+        if i is None:
+            continue
+        if msg.get("error") is None:
+            started.setdefault(i, []).append({"pid": msg.get("pid"), "error": None})
+        elif started.get(i):
+            started[i][-1]["error"] = msg["error"]
+    return {i: [a["error"] or f"lost its worker (pid {a['pid']})" for a in tries[:-1]]
+            for i, tries in started.items() if len(tries) > 1}
 
 
 def check_workers(workers, scheduler) -> None:
@@ -506,6 +556,7 @@ class Executor:
                     outcome = fut.result()
                 outcomes[i] = outcome
                 bar.update(outcome)
+            retried = _earlier_attempts(client, {fut.key: i for fut, i in futures.items()})
         except BaseException:
             client.cancel(list(futures))
             raise
@@ -515,6 +566,11 @@ class Executor:
                 client.close()
                 if cluster is not None:
                     cluster.close()
+        for i, why in sorted(retried.items()):
+            outcomes[i].retried = why
+            print(f"ridge: warning: {tasks[i].name} was run {len(why) + 1} times (attempt "
+                  + "; attempt ".join(f"{k} {w}" for k, w in enumerate(why, 1))
+                  + f"); its result is attempt {len(why) + 1}'s", file=sys.stderr, flush=True)
         return outcomes
 
 

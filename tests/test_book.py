@@ -69,6 +69,29 @@ def test_reference_rows_carry_type_default_and_range():
         assert k.doc, f"{k.label} has no meaning"
 
 
+def test_the_studies_page_takes_its_speed_ups_from_the_committed_results():
+    """docs/guide/studies.md states the measured speed-ups through the table ridge_book
+    generates from results/dask/*.json: each row holds its JSON's medians and speed-ups, and the
+    page's own prose types none (they had drifted from the JSON by a regeneration before)."""
+    import json
+    import statistics
+
+    table = ridge_book.dask_speedup_markdown()
+    for stem, what in ridge_book.DASK_SWEEPS:
+        d = json.loads((ROOT / "results" / "dask" / f"{stem}.json").read_text())
+        row = next(line for line in table.splitlines() if line.startswith(f"| {what} |"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[3] == f"{statistics.median(d['serial_s']):.1f} s"
+        assert cells[4] == f"{statistics.median(d['parallel_s']):.1f} s"
+        assert cells[6] == f"**{d['speedup_of_medians']:.2f}×**"
+        assert cells[7] == f"{d['by_hand_speedup_of_medians']:.2f}×"
+        assert cells[10] == ("yes" if d["history_identical"] else "**no**")
+    page = (ROOT / "docs" / "guide" / "studies.md").read_text()
+    assert "{include} generated/dask_speedup.md" in page
+    typed = re.findall(r"\d\.\d+×", page)
+    assert not typed, f"studies.md types speed-ups by hand: {typed}"
+
+
 def test_exit_codes_page_lists_the_codes_main_returns():
     page = ridge_book.exit_codes_markdown()
     codes = re.findall(r"^\| (\d+) \|", page, flags=re.M)

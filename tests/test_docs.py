@@ -43,7 +43,7 @@ MARKER = re.compile(r"^<!--\s*not-run:(.*?)-->\s*$")
 FENCE = re.compile(r"^(```+)\s*(\{[\w-]+\}|[\w+-]*)[^\n]*$")
 SHELLS = {"sh", "bash", "console", "shell"}
 #: MyST directives that hold no code (read by Sphinx, checked by ``make docs``)
-DIRECTIVES = {"{toctree}", "{eval-rst}"}
+DIRECTIVES = {"{toctree}", "{eval-rst}", "{include}"}
 LANGUAGES = SHELLS | {"python", "toml", "text"} | DIRECTIVES
 #: the most not-run blocks the pages may hold (keep them few; raise it only with a reason): the
 #: README's install and make blocks, the two verify synopses (format, guide), the resume synopsis,

@@ -117,6 +117,14 @@ def test_a_worker_killed_mid_run_is_resumed_elsewhere_and_the_sweep_completes(se
     warned = [ln for ln in capsys.readouterr().err.splitlines() if "was run" in ln]
     assert len(warned) == 1 and warned[0].startswith("ridge: warning: G=0.2 was run 2 times "
                                                      "(attempt 1 lost its worker (pid ")
+    again = json.loads((tmp_path / "sw" / "retries.json").read_text())  # kept with the table
+    assert [(r["point"], r["attempts"], len(r["earlier"])) for r in again] == [("G=0.2", 2, 1)]
+    assert again[0]["earlier"][0].startswith("lost its worker (pid ")
+    assert not (serial / "retries.json").exists()  # a sweep run once each has none
+    monkeypatch.delenv("RIDGE_INJECT_KILL")  # resumed, the record of how G=0.2 came stays
+    assert main(["run", str(write_sweep(tmp_path)), "--out", str(tmp_path / "sw"), "--quiet",
+                 "--resume"]) == 0
+    assert json.loads((tmp_path / "sw" / "retries.json").read_text()) == again
 
 
 def test_a_run_that_raises_once_is_retried_and_the_study_says_so(serial, tmp_path, monkeypatch,

@@ -41,11 +41,12 @@ __all__ = ["LOCK", "RUN_FILES", "FINISH_STAGES", "InjectedKill", "locked", "clea
            "complete_finish"]
 
 LOCK = ".ridge.lock"
-#: the files ridge writes at the top of a run folder (sweep.csv, study.json, failures.json: a
-#: sweep's table, what it was started with, its points that did not end ok)
+#: the files ridge writes at the top of a run folder (sweep.csv, study.json, failures.json,
+#: retries.json: a sweep's table, what it was started with, its points that did not end ok and
+#: those run more than once)
 RUN_FILES = ("run.json", "summary.json", "summary.json.part", "history.csv", "history.csv.part",
              "profiles.csv", "profiles.csv.part", "checkpoint.npz", "sweep.csv", "sweep.csv.part",
-             "study.json", "failures.json",
+             "study.json", "failures.json", "retries.json",
              LOCK)
 #: temporaries of ridge's atomic writes: ``.NAME.XXXX.tmp``, ``.checkpoint.npz.tmp.npz``,
 #: ``NAME.part.tmp``

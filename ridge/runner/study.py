@@ -7,6 +7,7 @@ the executor (which runs the points): neither imports this module.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from ridge.runner.driver import (check_started_with, preflight, prepare_out_dir,
 from ridge.runner.executor import Executor, Task, check_workers
 from ridge.runner.output import CsvStream, write_json
 
-__all__ = ["run", "STUDY_FILE", "FAILURES"]
+__all__ = ["run", "STUDY_FILE", "FAILURES", "RETRIES_FILE"]
 
 
 def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True,
@@ -29,7 +30,9 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
     (``workers=1``), on a local Dask cluster (``workers > 1``) or on ``scheduler``; each point
     is a run folder of its own. A point that fails on its own (its solver failed, or refused
     its input at set-up) is a row of ``sweep.csv`` with its status, and a line of
-    ``failures.json``; its summary here is ``{"status", "error", ...}``. ``resume=True``
+    ``failures.json``; its summary here is ``{"status", "error", ...}``. A point the cluster ran
+    more than once (its worker died, or it raised and then passed) is a line of
+    ``retries.json``, as it is of the study's stderr. ``resume=True``
     continues a stopped sweep: finished points are kept, started ones resumed, the rest run.
     """
     out = Path(out)
@@ -49,9 +52,11 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
         except ConfigError as exc:
             raise ConfigError(f"[sweep] point {name}: {exc}") from None
     with rundir.locked(out):
+        earlier = {}  # the points an earlier run of this study ran more than once
         if resume:
             check_started_with(out, STUDY_FILE, "sweep", config)
-            for stale in (out / "sweep.csv", out / FAILURES):
+            earlier = _read_retries(out)
+            for stale in (out / "sweep.csv", out / FAILURES, out / RETRIES_FILE):
                 if stale.exists():
                     stale.unlink()
         else:
@@ -61,7 +66,7 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
                                           "points": [name for name, _, _ in points]})
         tasks = [Task(name, cfg, out / name) for name, _, cfg in points]
         outcomes = executor.map(tasks, desc=f"sweep {out.name}", progress=progress)
-        _write_sweep_table(out, list(config.sweep), [v for _, v, _ in points], outcomes)
+        _write_sweep_table(out, list(config.sweep), [v for _, v, _ in points], outcomes, earlier)
     return [o.summary if o.summary is not None else {"status": o.status, "error": o.error}
             for o in outcomes]
 
@@ -71,10 +76,26 @@ STUDY_FILE = "study.json"
 
 FAILURES = "failures.json"
 
+#: the points a study's cluster ran more than once, and why each earlier attempt ended (only when
+#: any): the stderr warning of :class:`ridge.runner.executor.Executor`, kept with the table
+RETRIES_FILE = "retries.json"
 
-def _write_sweep_table(out: Path, keys, combos, outcomes) -> None:
+
+def _read_retries(out: Path) -> dict[str, list[str]]:
+    """``{point: [why each earlier attempt ended]}`` from an earlier run of the study, its
+    ``retries.json`` (none, or unreadable: nothing, as it is only a record)."""
+    try:
+        records = json.loads((out / RETRIES_FILE).read_text())
+        return {r["point"]: list(r["earlier"]) for r in records}
+    except (OSError, ValueError, TypeError, KeyError):
+        return {}
+
+
+def _write_sweep_table(out: Path, keys, combos, outcomes, earlier: dict | None = None) -> None:
     """``sweep.csv``: one row per point, its final values (NaN where it has none) and its
-    status; ``failures.json``: the points that did not end ``ok`` and why (only when any)."""
+    status; ``failures.json``: the points that did not end ``ok`` and why, ``retries.json``: the
+    points run more than once and why (each only when any; a resumed study keeps what its
+    earlier run recorded, ``earlier``)."""
     finals = [(o.summary or {}).get("final", {}) for o in outcomes]
     names = [k for k in next((f for f in finals if f), {}) if k != "t"]
     table = CsvStream(out / "sweep.csv", [*keys, *names, "status"])
@@ -85,4 +106,9 @@ def _write_sweep_table(out: Path, keys, combos, outcomes) -> None:
     bad = [{"point": o.name, "status": o.status, "error": o.error} for o in outcomes if not o.ok]
     if bad:
         write_json(out / FAILURES, bad)
+    earlier = earlier or {}
+    again = [{"point": o.name, "attempts": len(why) + 1, "earlier": why} for o in outcomes
+             if (why := earlier.get(o.name, []) + o.retried)]
+    if again:
+        write_json(out / RETRIES_FILE, again)
 

@@ -251,15 +251,17 @@ def test_workers_without_dask_refuse_in_one_line_saying_how_to_get_it(tmp_path, 
     assert not (tmp_path / "sw").exists()
 
 
-def test_a_converge_study_on_two_workers_gives_the_serial_errors(tmp_path):
+def test_a_converge_study_on_two_workers_gives_the_serial_errors(tmp_path, monkeypatch):
     """``ridge converge --workers 2``: the levels and the exact reference as one study; the
-    error table and the observed orders equal the serial study's exactly (wall_s aside)."""
+    error table and the observed orders equal the serial study's exactly (wall_s aside), with
+    a level that raised once and was run again, which ``orders.json`` records."""
     study = tmp_path / "dt.toml"
     study.write_text(
         '[study]\nbase = "configs/growth.toml"\n'
         'set = ["fourier.time=recursion", "time.t_end=0.5", "output.snapshots=[0.0]"]\n'
         'vary = "time.steps_per_block"\nvalues = [8, 16, 32]\nh = "inverse"\n')
     assert main(["converge", str(study), "--out", str(tmp_path / "s"), "--quiet"]) == 0
+    monkeypatch.setenv("RIDGE_INJECT_RAISE", "level1:2")  # the workers inherit it
     assert main(["converge", str(study), "--out", str(tmp_path / "p"), "--quiet",
                  "--workers", "2"]) == 0
 
@@ -272,6 +274,9 @@ def test_a_converge_study_on_two_workers_gives_the_serial_errors(tmp_path):
     orders = [json.loads((tmp_path / f / "orders.json").read_text())["observed_order"]
               for f in ("s", "p")]
     assert orders[0] == orders[1]
+    assert "retried" not in json.loads((tmp_path / "s" / "orders.json").read_text())
+    assert json.loads((tmp_path / "p" / "orders.json").read_text())["retried"] == {
+        "level1": ["raised RuntimeError: injected transient fault in level1 at step 2"]}
 
 
 RANK_SCRIPT = """

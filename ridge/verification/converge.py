@@ -259,6 +259,9 @@ def run_study(path: str | Path, out: Path | None = None, quiet: bool = False,
               "x_axis": x_axis, "fit_levels": fit, "observed_order": orders,
               "expected_order": study.get("expected_order"), "levels": rows,
               "versions": software_versions()}  # the code (commit) and libraries that made it
+    retried = {t.name: o.retried for t, o in zip(tasks, outcomes) if o.retried}
+    if retried:  # the runs the cluster ran more than once, and how each earlier attempt ended
+        result["retried"] = retried
     out.mkdir(parents=True, exist_ok=True)
     cols = ["value", "h", "x", "wall_s"] + [c for n in names for c in (n, f"{n}_pointwise")]
     atomic_write_text(out / "errors.csv", "\n".join(

@@ -148,17 +148,21 @@ def _fault_injection(step: int, out: Path, resumed: bool) -> None:
         rank, at = (int(v) for v in spec.split(":"))
         if rank == mpi.rank() and at == step:
             raise RuntimeError(f"injected fault on rank {rank} at step {step}")
-    once = os.environ.get("RIDGE_INJECT_RAISE")
-    if once and not resumed:
-        name, at = once.rsplit(":", 1)
-        if name == out.name and int(at) == step:
-            raise RuntimeError(f"injected transient fault in {name} at step {step}")
-    kill = os.environ.get("RIDGE_INJECT_KILL")
-    if kill and not resumed:
-        name, at = kill.rsplit(":", 1)
-        if name == out.name and int(at) == step:
-            import signal
-            os.kill(os.getpid(), signal.SIGKILL)
+    if _armed("RIDGE_INJECT_RAISE", step, out, resumed):
+        raise RuntimeError(f"injected transient fault in {out.name} at step {step}")
+    if _armed("RIDGE_INJECT_KILL", step, out, resumed):
+        import signal
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _armed(variable: str, step: int, out: Path, resumed: bool) -> bool:
+    """Whether ``variable`` (``folder:step``) names this run's folder and step, on a run that
+    was not resumed (a fault of the first attempt only)."""
+    spec = os.environ.get(variable)
+    if not spec or resumed:
+        return False
+    name, at = spec.rsplit(":", 1)
+    return name == out.name and int(at) == step
 
 
 def check_started_with(out: Path, file_name: str, what: str, config: RunConfig) -> None:

@@ -211,6 +211,24 @@ def test_resume_refuses_a_folder_that_holds_no_sweep(tmp_path, capsys):
     assert err.count("\n") == 0 and "study.json missing" in err
 
 
+@pytest.mark.parametrize("name", ["sweep.csv", "retries.json"])
+def test_resume_refuses_a_folder_where_the_study_writes_a_table(serial, tmp_path, capsys, name):
+    """A finished sweep whose sweep.csv (or retries.json) is a folder: --resume refuses in one
+    line, exit 2, and removes nothing (it had raised IsADirectoryError, a traceback)."""
+    import shutil
+
+    out = tmp_path / "sw"
+    shutil.copytree(serial, out)
+    (out / name).unlink(missing_ok=True)
+    (out / name).mkdir()
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    assert main(["run", str(write_sweep(tmp_path)), "--out", str(out), "--quiet",
+                 "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"{name} is not a file ridge wrote (a folder)" in err, err
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+
+
 @pytest.mark.parametrize("args, words", [
     (["--workers", "0"], ["--workers 0", ">= 1"]),
     (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], ["--workers 2", "--scheduler"]),

@@ -56,9 +56,14 @@ def run(config: RunConfig, out: Path, force: bool = False, progress: bool = True
         if resume:
             check_started_with(out, STUDY_FILE, "sweep", config)
             earlier = _read_retries(out)
-            for stale in (out / "sweep.csv", out / FAILURES, out / RETRIES_FILE):
-                if stale.exists():
-                    stale.unlink()
+            stale = [out / "sweep.csv", out / FAILURES, out / RETRIES_FILE]
+            for path in stale:  # a folder or a device there is not ridge's: refused, kept
+                if path.exists() and not path.is_file():
+                    raise ConfigError(f"--resume: {path} is not a file ridge wrote (a "
+                                      f"{'folder' if path.is_dir() else 'special file'}); "
+                                      "move it away")
+            for path in stale:
+                path.unlink(missing_ok=True)
         else:
             prepare_out_dir(out, force)
             rundir.clear(out)

@@ -33,7 +33,7 @@ from pathlib import Path
 from ridge.runner import mpi
 from ridge.runner.config import load_config
 from ridge.problem.schema import ConfigError
-from ridge.runner.executor import ClusterLost
+from ridge.runner.executor import ClusterLost, add_study_options
 from ridge.runner.workers import start_worker_server
 from ridge.runner.solvers import SolverError
 
@@ -193,15 +193,6 @@ class _VersionAction(argparse.Action):
 REPORT_DISK_FULL = "nothing was written; free space and run it again"
 
 
-def _study_options(p) -> None:
-    """Where a study's runs go (ridge.runner.executor; docs/guide/studies.md)."""
-    p.add_argument("--workers", type=int, default=1, metavar="N",
-                   help="run a study's runs on N local Dask worker processes (1: serially here)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run a study's runs on a running Dask cluster: its address, e.g. "
-                        "tcp://host:8786, or the JSON file its scheduler wrote (--scheduler-file)")
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ridge", description=(
         "Growth and decay of a visco-elastocapillary wetting ridge: FEM, BEM and exact solvers."))
@@ -219,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="continue a killed run in --out from its last checkpoint (a [sweep]: "
                         "keep its finished points, resume the rest)")
-    _study_options(p)
+    add_study_options(p)
     p.set_defaults(func=cmd_run, disk_full="the finished steps are kept, free space and "
                    "continue with --resume")
 
@@ -243,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="replace the results of an earlier run of the study in its folder")
     v.add_argument("--resume", action="store_true",
                    help="continue a stopped study: keep its finished levels, resume the rest")
-    _study_options(v)
+    add_study_options(v)
     v.add_argument("--quiet", action="store_true")
     v.set_defaults(func=cmd_converge)
 

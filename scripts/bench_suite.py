@@ -1,6 +1,10 @@
 """Sensitivity of each benchmark-suite case: the smallest change it detects.
 
-    python scripts/bench_suite.py [NAME ...]      -> results/suite/sensitivity.csv, .json, .png
+    python scripts/bench_suite.py [NAME ...] [--workers N | --scheduler ADDRESS]
+                                        -> results/suite/sensitivity.csv, .json, .png
+
+The changed runs of every case are one study (ridge.runner.executor: serially here, on N local
+Dask workers or on a running cluster; the same rows either way), then verified here.
 
 For every suite case with a reference, our exact run with one change (a finite-strain case: our
 FEM on the references' base mesh, whose unchanged run is then the baseline of each change) is
@@ -40,6 +44,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from ridge.runner.executor import Executor, Task, add_study_options  # noqa: E402
 from ridge.suite import build  # noqa: E402
 from ridge.suite.cases import CASES, case  # noqa: E402
 
@@ -88,20 +93,19 @@ def _scaled(cfg: dict, key: str, factor: float) -> dict:
     return cfg
 
 
-def _run(c, cfg, out: Path) -> Path:
-    import ridge
-
-    if c.finite:   # the references' base mesh: the FEM's own default misses de Pascalis's
-        # case (its profile slope at 3m ~3 % off, 4.9x what verify allows: measured)
-        from ridge.meshes.defaults import finite_reference_base, refined
-        from ridge.meshes.options import MeshOptions
-        cfg = {**cfg, "mesh": refined(finite_reference_base(MeshOptions(), cfg["load"]["m"]), 1.0)}
-    if c.path:
-        p = out.parent / f"{out.name}-path.csv"
-        p.write_text(build._path_csv(c))
-        cfg = {**cfg, "load": {**cfg["load"], "path": str(p)}}
-    ridge.run(cfg, out=out)
-    return out
+def changed_runs(c, work: Path) -> list[Task]:
+    """The runs :func:`sensitivity` verifies, in folders ``work/run-<change>``: the unchanged
+    run (finite strain), each parameter +1 % its solid has, the layer without tension. A drag
+    curve has none (its curves are computed here)."""
+    if c.kind == "drag-curve":
+        return []
+    base = c.run_config()
+    tasks = [build.case_task(c, work / "run-none", base)] if c.finite else []
+    for key in ("G", "G1", "gamma", "m", *c.own):
+        cfg = _scaled(base, key, 1.01)
+        if cfg:
+            tasks.append(build.case_task(c, work / f"run-{key}", cfg))
+    return tasks + [build.case_task(c, work / "run-nt", _scaled(base, "no tension", 1.0))]
 
 
 def _declared(c, src: Path, dst: Path, edit=None) -> Path:
@@ -191,93 +195,124 @@ def _drag_sensitivity(c) -> list[dict]:
     return out
 
 
-def sensitivity(c) -> list[dict]:
+def sensitivity(c, tmp: Path) -> list[dict]:
+    """The rows of case ``c``: its :func:`changed_runs`, finished in ``tmp``, verified."""
     if c.kind == "drag-curve":
         return _drag_sensitivity(c)
     out = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        base = c.run_config()
-        ref_run = build.DATA / c.name
-        # the baseline: the committed reference itself (our run of the case; a FEM–BEM
-        # referenced case passes with a margin, not with zero difference)
-        r0, code0 = _verdict(_declared(c, ref_run, tmp / "res-none"))
-        out.append({"change": "none (the reference itself)", "ratio": repr(r0),
-                    "detected": "yes" if code0 else "no", "smallest": "—", "exit": code0})
-        if c.finite:   # the changed runs are our FEM on its own mesh, the reference a refined
-            # one: the change's effect is measured from the unchanged run on the same mesh
-            run = _run(c, base, tmp / "run-none")
-            r0, code = _verdict(_declared(c, run, tmp / "res-own"))
-            out.append({"change": "none (our FEM on the base mesh: the changes' baseline)",
-                        "ratio": repr(r0), "detected": "yes" if code else "no", "smallest": "—",
-                        "exit": code})
-        for key in ("G", "G1", "gamma", "m", *c.own):
-            cfg = _scaled(base, key, 1.01)
-            if not cfg:
-                out.append({"change": f"{key} +1 %", "ratio": "nan", "detected": "n/a",
-                            "smallest": f"no {key} in a {base['material']['model']} solid",
-                            "exit": ""})
-                continue
-            run = _run(c, cfg, tmp / f"run-{key}")
-            r, code = _verdict(_declared(c, run, tmp / f"res-{key}"))
-            out.append({"change": f"{key} +1 %", "ratio": repr(r), "detected": "yes" if code else "no",
-                        # linear in the change: r(δ) = r0 + (r − r0) δ/1 %, detected at r(δ) = 1
-                        "smallest": (f"{(1.0 - r0) / (r - r0):.2g} %" if r - r0 > 1e-6 and
-                                     math.isfinite(r) else "none: the case does not depend on it"
-                                     if r - r0 <= 1e-6 else "—")
-                        + (" (detected by the positions or NaNs)" if code and not r > 1 else ""),
-                        "exit": code})
-        static = c.config.get("case") == "static" or c.steady
-        if static:
-            out.append({"change": "time shift of one step", "ratio": "nan", "detected": "n/a",
-                        "smallest": "a static case has one row", "exit": ""})
-        else:
-            r, code = _verdict(_declared(c, ref_run, tmp / "res-shift", _shift))
-            out.append({"change": "time shift of one step", "ratio": repr(r),
-                        "detected": "yes" if code else "no", "smallest": "one step", "exit": code})
-        run = _run(c, _scaled(base, "no tension", 1.0), tmp / "run-nt")
-        r, code = _verdict(_declared(c, run, tmp / "res-nt"))
-        out.append({"change": "surface-tension term missing", "ratio": repr(r),
-                    "detected": "yes" if code else "no",
-                    "smallest": ("refused: |slope| > max(1, gamma), steeper than small-slope "
-                                 "theory" if code == 2 else "—"), "exit": code})
-        r, code = _verdict(_declared(c, ref_run, tmp / "res-ux", _flip_ux))
-        out.append({"change": "sign of u_x", "ratio": repr(r), "detected": "yes" if code else "no",
-                    "smallest": "refused: cannot be right" if code == 2 else "—", "exit": code})
+    base = c.run_config()
+    ref_run = build.DATA / c.name
+    # the baseline: the committed reference itself (our run of the case; a FEM–BEM
+    # referenced case passes with a margin, not with zero difference)
+    r0, code0 = _verdict(_declared(c, ref_run, tmp / "res-none"))
+    out.append({"change": "none (the reference itself)", "ratio": repr(r0),
+                "detected": "yes" if code0 else "no", "smallest": "—", "exit": code0})
+    if c.finite:   # the changed runs are our FEM on its own mesh, the reference a refined
+        # one: the change's effect is measured from the unchanged run on the same mesh
+        run = tmp / "run-none"
+        r0, code = _verdict(_declared(c, run, tmp / "res-own"))
+        out.append({"change": "none (our FEM on the base mesh: the changes' baseline)",
+                    "ratio": repr(r0), "detected": "yes" if code else "no", "smallest": "—",
+                    "exit": code})
+    for key in ("G", "G1", "gamma", "m", *c.own):
+        cfg = _scaled(base, key, 1.01)
+        if not cfg:
+            out.append({"change": f"{key} +1 %", "ratio": "nan", "detected": "n/a",
+                        "smallest": f"no {key} in a {base['material']['model']} solid",
+                        "exit": ""})
+            continue
+        run = tmp / f"run-{key}"
+        r, code = _verdict(_declared(c, run, tmp / f"res-{key}"))
+        out.append({"change": f"{key} +1 %", "ratio": repr(r), "detected": "yes" if code else "no",
+                    # linear in the change: r(δ) = r0 + (r − r0) δ/1 %, detected at r(δ) = 1
+                    "smallest": (f"{(1.0 - r0) / (r - r0):.2g} %" if r - r0 > 1e-6 and
+                                 math.isfinite(r) else "none: the case does not depend on it"
+                                 if r - r0 <= 1e-6 else "—")
+                    + (" (detected by the positions or NaNs)" if code and not r > 1 else ""),
+                    "exit": code})
+    static = c.config.get("case") == "static" or c.steady
+    if static:
+        out.append({"change": "time shift of one step", "ratio": "nan", "detected": "n/a",
+                    "smallest": "a static case has one row", "exit": ""})
+    else:
+        r, code = _verdict(_declared(c, ref_run, tmp / "res-shift", _shift))
+        out.append({"change": "time shift of one step", "ratio": repr(r),
+                    "detected": "yes" if code else "no", "smallest": "one step", "exit": code})
+    run = tmp / "run-nt"
+    r, code = _verdict(_declared(c, run, tmp / "res-nt"))
+    out.append({"change": "surface-tension term missing", "ratio": repr(r),
+                "detected": "yes" if code else "no",
+                "smallest": ("refused: |slope| > max(1, gamma), steeper than small-slope "
+                             "theory" if code == 2 else "—"), "exit": code})
+    r, code = _verdict(_declared(c, ref_run, tmp / "res-ux", _flip_ux))
+    out.append({"change": "sign of u_x", "ratio": repr(r), "detected": "yes" if code else "no",
+                "smallest": "refused: cannot be right" if code == 2 else "—", "exit": code})
     for row in out:
         row["case"] = c.name
     return out
 
 
-def main(names: list[str]) -> None:
+def main(argv=None) -> int:
+    import argparse
+
+    from ridge.problem.schema import ConfigError
     from ridge.runner.output import atomic_write_text, git_commit, write_study_json
 
+    ap = argparse.ArgumentParser(prog="bench_suite.py", description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", metavar="NAME",
+                    help="suite cases (default: all that have a reference)")
+    ap.add_argument("--out", type=Path, default=OUT, help="where the table goes (default "
+                    "results/suite; the book's suite pages are rewritten only from that one)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_study_options(ap)
+    args = ap.parse_args(argv)
+    out = args.out
     t0 = time.perf_counter()
+    try:
+        cases = [case(n) for n in args.names] or [c for c in CASES if c.has_reference]
+        executor = Executor(args.workers, args.scheduler)
+    except ConfigError as exc:
+        print(f"bench_suite: error: {exc}", file=sys.stderr)
+        return 2
+    names = [c.name for c in cases]
+    out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for name in names:
-        t1 = time.perf_counter()
-        rows += sensitivity(case(name))
-        print(f"{name}: {time.perf_counter() - t1:.1f} s", flush=True)
-    OUT.mkdir(parents=True, exist_ok=True)
+    # the changed runs of every case are one study; their folders beside the results (a
+    # cluster's workers share that file system, a node's /tmp they may not)
+    with tempfile.TemporaryDirectory(prefix=".bench-suite-", dir=out) as work:
+        work = Path(work)
+        tasks = [t for c in cases for t in changed_runs(c, work / c.name)]
+        bad = [o for o in executor.map(tasks, "changed runs", not args.quiet) if not o.ok]
+        for o in bad:
+            print(f"bench_suite: run {o.name} {o.status}: {o.error}", file=sys.stderr)
+        if bad:
+            print("bench_suite: nothing written", file=sys.stderr)
+            return 1
+        for c in cases:
+            t1 = time.perf_counter()
+            rows += sensitivity(c, work / c.name)
+            print(f"{c.name}: verified in {time.perf_counter() - t1:.1f} s", flush=True)
     fields = ["case", "change", "ratio", "detected", "smallest", "exit"]
-    if (OUT / "sensitivity.csv").exists():   # the other cases' rows are kept
-        with open(OUT / "sensitivity.csv", newline="") as fh:
+    if (out / "sensitivity.csv").exists():   # the other cases' rows are kept
+        with open(out / "sensitivity.csv", newline="") as fh:
             old = [r for r in csv.DictReader(fh) if r["case"] not in names]
         order = [c.name for c in CASES]
         rows = sorted(old + rows, key=lambda r: order.index(r["case"]))
     lines = [",".join(fields)] + [",".join(f'"{r[f]}"' if "," in str(r[f]) else str(r[f])
                                            for f in fields) for r in rows]
-    atomic_write_text(OUT / "sensitivity.csv", "\n".join(lines) + "\n")
-    write_study_json(OUT / "sensitivity.json", {
-        "command": "python scripts/bench_suite.py " + " ".join(sys.argv[1:]),
+    atomic_write_text(out / "sensitivity.csv", "\n".join(lines) + "\n")
+    write_study_json(out / "sensitivity.json", {
+        "command": "python scripts/bench_suite.py " + " ".join(args.names),
         "git_commit": git_commit(), "seconds": time.perf_counter() - t0, "cases": names,
         "note": "rows of other cases kept from earlier runs of this script",
         "method": __doc__.strip()})
-    _plot(rows)
-    build.write_pages()
+    _plot(rows, out)
+    if out.resolve() == OUT.resolve():
+        build.write_pages()
+    return 0
 
 
-def _plot(rows):
+def _plot(rows, out: Path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -297,9 +332,9 @@ def _plot(rows):
     fig.colorbar(im, label="log10 max |diff|/allowed (detected above 0; inf, refused: 6)")
     ax.set_title("ridge benchmark suite: what each case detects")
     fig.tight_layout()
-    save_figure(fig, OUT / "sensitivity.png")
+    save_figure(fig, out / "sensitivity.png")
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:] or [c.name for c in CASES if c.has_reference])
+    sys.exit(main())

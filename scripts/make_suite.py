@@ -1,16 +1,59 @@
 """Regenerate the benchmark suite's committed references (ridge/suite/data/<name>/) and the
-book pages (docs/suite/): ``python scripts/make_suite.py [NAME ...]`` (default: every case that
-has a reference). Seconds per case (two exact runs: the default and a refined quadrature)."""
+book pages (docs/suite/):
 
+    python scripts/make_suite.py [NAME ...] [--out DIR] [--workers N | --scheduler ADDRESS]
+
+(default: every case that has a reference). Each case is two exact runs (the default and a
+refined quadrature: seconds) or, finite strain, our FEM at three meshes (minutes); every case's
+runs are one study (ridge.runner.executor): serially here, or on N local Dask workers or a
+running cluster, with the same bytes (docs/guide/studies.md). A case whose run fails keeps its
+old reference and is named on stderr (exit 1); the others are written."""
+
+import argparse
 import sys
 import time
+from pathlib import Path
 
-from ridge.suite.build import generate, write_pages
+from ridge.problem.schema import ConfigError
+from ridge.runner.executor import Executor, add_study_options
+from ridge.suite.build import SuiteFailed, generate_many, write_pages
 from ridge.suite.cases import CASES, case
 
-names = sys.argv[1:] or [c.name for c in CASES if c.has_reference]
-for name in names:
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="make_suite.py", description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", metavar="NAME", help="suite cases (default: all "
+                    "that have a reference)")
+    ap.add_argument("--out", type=Path, help="write the references into OUT/<name> instead "
+                    "(the book's pages are then not rewritten)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_study_options(ap)
+    args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    out = generate(case(name))
-    print(f"{name}: {out} ({time.perf_counter() - t0:.1f} s)", flush=True)
-write_pages()
+    try:
+        cases = [case(n) for n in args.names] or [c for c in CASES if c.has_reference]
+        executor = Executor(args.workers, args.scheduler)
+    except ConfigError as exc:
+        print(f"make_suite: error: {exc}", file=sys.stderr)
+        return 2
+    code = 0
+    try:
+        outs = {c.name: args.out / c.name for c in cases} if args.out else None
+        made = generate_many(cases, outs, executor, progress=not args.quiet)
+    except SuiteFailed as exc:
+        made, code = exc.made, 1
+        for name, why in exc.failures.items():
+            print(f"make_suite: {name}: not made, its reference kept: {why}", file=sys.stderr)
+    except ConfigError as exc:
+        print(f"make_suite: error: {exc}", file=sys.stderr)
+        return 2
+    for name, out in made.items():
+        print(f"{name}: {out}", flush=True)
+    if args.out is None:
+        write_pages()
+    print(f"{len(made)} references in {time.perf_counter() - t0:.1f} s", flush=True)
+    return code
+
+
+if __name__ == "__main__":   # a worker of --workers imports this script again
+    sys.exit(main())

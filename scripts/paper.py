@@ -58,7 +58,7 @@ from ridge.verification.compare import Run, load_run  # noqa: E402
 from ridge.problem.schema import ConfigError  # noqa: E402
 from ridge.runner.config import parse_config  # noqa: E402
 from ridge.runner.driver import run_single  # noqa: E402
-from ridge.runner.executor import Executor, Task  # noqa: E402
+from ridge.runner.executor import Executor, Task, add_study_options  # noqa: E402
 from ridge.problem.observables import late_time_rate, rescaled_height  # noqa: E402
 from ridge.runner.output import atomic_write_text, csv_line, save_figure, write_json  # noqa: E402
 
@@ -626,9 +626,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "results"))
     ap.add_argument("--runs", default=str(ROOT / "out" / "paper-runs"))
     ap.add_argument("--quiet", action="store_true")
-    ap.add_argument("--workers", type=int, default=1,
-                    help="compute the runs on N local Dask workers first (docs/guide/studies.md)")
-    ap.add_argument("--scheduler", help="compute the runs on a running Dask cluster first")
+    add_study_options(ap)   # the runs computed on Dask workers first
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     out = Path(args.out)

@@ -118,6 +118,103 @@ def test_the_committed_reference_is_what_the_code_makes(tmp_path, name):
     assert meta["digits"] >= 8 and meta["format_version"] == 2
 
 
+#: a study of the suite's cheapest cases: two exact runs each (seconds), a drag curve no run
+STUDY = ["paper-static", "steady-ridge", "drag-curve"]
+
+
+def _bytes(folder: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def test_the_suite_made_on_two_workers_is_the_serial_suite_byte_for_byte(tmp_path):
+    """scripts/make_suite.py --workers 2: the references' runs on a local Dask cluster give
+    every file of every reference byte for byte as the serial study (issue 31: the same code on
+    the same config in a fresh process), and leave no work or staging folder behind."""
+    from ridge.runner.executor import Executor
+
+    made = {w: build.generate_many(STUDY, {n: tmp_path / f"w{w}" / n for n in STUDY},
+                                   Executor(w)) for w in (1, 2)}
+    for name in STUDY:
+        serial, parallel = _bytes(made[1][name]), _bytes(made[2][name])
+        assert list(serial) == list(parallel) and "reference.json" in serial, name
+        assert serial == parallel, name
+    for w in (1, 2):
+        assert sorted(p.name for p in (tmp_path / f"w{w}").iterdir()) == sorted(STUDY)
+
+
+def test_a_case_whose_run_fails_keeps_its_reference_and_the_others_are_made(tmp_path,
+                                                                             monkeypatch):
+    """A failing solve keeps what it had and says where it failed: the case whose refined run
+    failed keeps its old folder and is named with that run; the other case is written."""
+    from ridge.runner import executor
+
+    real = executor.run_task
+
+    def run_task(task, alone=False):
+        if task.name == "steady-ridge/refined":
+            return executor.Outcome(task.name, "failed", None, "injected: the solver failed")
+        return real(task, alone)
+
+    monkeypatch.setattr(executor, "run_task", run_task)
+    old = tmp_path / "steady-ridge"
+    old.mkdir()
+    (old / "reference.json").write_text("the old reference\n")
+    with pytest.raises(build.SuiteFailed) as info:
+        build.generate_many(["steady-ridge", "paper-static"],
+                            {n: tmp_path / n for n in ("steady-ridge", "paper-static")})
+    assert list(info.value.failures) == ["steady-ridge"]
+    assert "run steady-ridge/refined failed: injected: the solver failed" in str(info.value)
+    assert _bytes(old) == {"reference.json": b"the old reference\n"}
+    assert list(info.value.made) == ["paper-static"]
+    assert (tmp_path / "paper-static" / "reference.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper-static", "steady-ridge"]
+
+
+@pytest.mark.parametrize("script", ["make_suite.py", "bench_suite.py"])
+@pytest.mark.parametrize("args, says", [
+    (["no-such-case"], "suite case 'no-such-case': unknown; allowed: "),
+    (["paper-static", "--workers", "0"], "--workers 0: must be an integer >= 1"),
+    (["paper-static", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
+     "--workers 2 with --scheduler tcp://127.0.0.1:1: give one of them"),
+])
+def test_the_suite_scripts_refuse_bad_input_in_one_line(tmp_path, script, args, says):
+    extra = ["--out", str(tmp_path / "out")] if script == "bench_suite.py" else []
+    before = _bytes(build.DATA / "paper-static")
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / script), *args, *extra],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], p.stderr
+    assert _bytes(build.DATA / "paper-static") == before and not (tmp_path / "out").exists()
+
+
+def test_the_sensitivity_scan_on_two_workers_writes_the_serial_table(tmp_path):
+    """scripts/bench_suite.py --workers 2 writes the serial scan's table byte for byte, whose
+    rows are the committed ones: the verdicts exactly, each ratio to 1e-9 (another numpy
+    rounds the exact solver's sums otherwise; a detection is a ratio > 1 at a 1 % change)."""
+    tables = {}
+    for w in (1, 2):
+        out = tmp_path / f"w{w}"
+        p = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_suite.py"),
+                            "paper-static", "--out", str(out), "--quiet", "--workers", str(w)],
+                           capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        tables[w] = (out / "sensitivity.csv").read_bytes()
+        assert sorted(f.name for f in out.iterdir()) == ["sensitivity.csv", "sensitivity.json",
+                                                         "sensitivity.png"]
+    assert tables[1] == tables[2]
+    with open(tmp_path / "w1" / "sensitivity.csv", newline="") as fh:
+        made = list(csv.DictReader(fh))
+    with open(ROOT / "results" / "suite" / "sensitivity.csv", newline="") as fh:
+        committed = [r for r in csv.DictReader(fh) if r["case"] == "paper-static"]
+    assert len(made) == len(committed) > 5
+    for a, b in zip(made, committed):
+        assert {k: v for k, v in a.items() if k != "ratio"} == \
+            {k: v for k, v in b.items() if k != "ratio"}
+        ra, rb = float(a["ratio"]), float(b["ratio"])
+        assert (math.isnan(ra) and math.isnan(rb)) or math.isclose(ra, rb, rel_tol=1e-9), a
+
+
 @pytest.mark.parametrize("name", REFERENCED)
 def test_each_reference_carries_its_bound_and_provenance(name):
     meta = build.load_reference(name)

@@ -66,7 +66,7 @@ from ridge.runner.workers import WORKER_ENVIRON, WORKER_PRELOAD, forked, start_w
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
            "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
            "heap_freed_mb", "KEEP_FREED_MB", "WORKER_ENVIRON", "WORKER_PRELOAD",
-           "start_worker_server", "unguarded_study", "check_workers"]
+           "start_worker_server", "unguarded_study", "check_workers", "add_study_options"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
 RETRIES = 3
@@ -401,6 +401,19 @@ def check_workers(workers, scheduler) -> None:
     if (workers > 1 or scheduler is not None) and mpi.size() > 1:
         raise ConfigError(f"--workers {workers}: not under mpirun (one run spreads over MPI "
                           "ranks; a study spreads its runs over Dask workers)")
+
+
+def add_study_options(parser) -> None:
+    """``--workers N`` and ``--scheduler ADDRESS`` on an :mod:`argparse` parser: the ``ridge``
+    command's studies and the study scripts of scripts/ take the same two options (checked by
+    :func:`check_workers` when the :class:`Executor` is made; docs/guide/studies.md)."""
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="run a study's runs on N local Dask worker processes (1: serially "
+                             "here)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run a study's runs on a running Dask cluster: its address, e.g. "
+                             "tcp://host:8786, or the JSON file its scheduler wrote "
+                             "(--scheduler-file)")
 
 
 def _import_distributed(flag: str):

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import tempfile
@@ -38,7 +39,8 @@ import numpy as np
 from ridge.problem.schema import ConfigError
 from ridge.suite.cases import CASES, REFINED, SuiteCase, case
 
-__all__ = ["DATA", "REFINED", "generate", "reference_folder", "show", "export", "verify",
+__all__ = ["DATA", "REFINED", "generate", "generate_many", "reference_runs", "case_task",
+           "assemble", "SuiteFailed", "reference_folder", "show", "export", "verify",
            "declared_differences", "page", "index_page", "load_reference"]
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -79,27 +81,43 @@ def _path_csv(c: SuiteCase) -> str:
     return "t,x0\n" + "".join(f"{t!r},{x!r}\n" for t, x in c.path)
 
 
-def _run(c: SuiteCase, out: Path, refined: bool = False, solver: str | None = None,
-         level: float | None = None) -> Path:
-    import ridge
+def case_task(c: SuiteCase, out: Path, cfg: dict | None = None, level: float = 1.0):
+    """A run of case ``c`` into the folder ``out`` as a task of the executor
+    (:class:`ridge.runner.executor.Task`): the config ``cfg`` (default the case's own,
+    :meth:`SuiteCase.run_config`) with the case's path file written beside the folder and, a
+    finite-strain case, on the references' base mesh refined ``level`` times."""
+    from ridge.runner.config import parse_config
+    from ridge.runner.executor import Task
+    from ridge.problem.schema import merge_tables
 
+    cfg = c.run_config() if cfg is None else cfg
     out.parent.mkdir(parents=True, exist_ok=True)
-    path_file = None
     if c.path:
         path_file = out.parent / f"{out.name}-path.csv"
         path_file.write_text(_path_csv(c))
-    cfg = c.run_config(str(path_file) if path_file else None)
-    if level is not None:   # a finite-strain level: the references' base mesh refined
-        from ridge.meshes.defaults import finite_reference_base, refined as refined_mesh
+        cfg = merge_tables(cfg, {"load": {"path": str(path_file)}})
+    if c.finite:
+        from ridge.meshes.defaults import finite_reference_base, refined
         from ridge.meshes.options import MeshOptions
-        base = finite_reference_base(MeshOptions(), cfg["load"]["m"])
-        cfg = {**cfg, "mesh": refined_mesh(base, level)}
-    elif solver:   # the other solver of a pair (no exact solution)
-        cfg = {**cfg, "solver": solver}
-    elif refined:
-        cfg = {**cfg, "fourier": {**cfg.get("fourier", {}), **(c.refined or REFINED)}}
-    ridge.run(cfg, out=out)
-    return out
+        cfg = {**cfg, "mesh": refined(finite_reference_base(MeshOptions(), cfg["load"]["m"]),
+                                      level)}
+    return Task(f"{c.name}/{out.name}", parse_config(cfg, source=f"suite case {c.name}"), out)
+
+
+def reference_runs(c: SuiteCase, work: Path) -> list:
+    """The runs case ``c``'s reference is made of, as tasks of the executor in folders
+    ``work/<role>``: the default and the refined quadrature (a pair: its two solvers), a
+    finite-strain case its :attr:`SuiteCase.mesh_levels`, a drag curve none (its curve is
+    computed where it is assembled: :func:`assemble`). Independent runs: a study
+    (:func:`generate_many`) runs every case's at once."""
+    if c.kind == "drag-curve":
+        return []
+    if c.finite:
+        return [case_task(c, work / f"level-{f:g}", level=f) for f in c.mesh_levels]
+    cfg = c.run_config()
+    other = ({**cfg, "solver": c.pair[1]} if c.pair else   # the pair's other solver
+             {**cfg, "fourier": {**cfg.get("fourier", {}), **(c.refined or REFINED)}})
+    return [case_task(c, work / "default"), case_task(c, work / "refined", other)]
 
 
 def _table(path: Path) -> tuple[list[str], np.ndarray]:
@@ -174,74 +192,127 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def generate(c: SuiteCase | str, out: Path | None = None) -> Path:
+def generate(c: SuiteCase | str, out: Path | None = None, executor=None) -> Path:
     """Write the reference folder of case ``c`` to ``out`` (default its committed place,
     :data:`DATA`/name), replacing it whole: two exact runs (default and refined quadrature),
-    the default one's CSVs with the measured error bound. Seconds per case."""
+    the default one's CSVs with the measured error bound. Seconds per case. ``executor``
+    (:class:`ridge.runner.executor.Executor`, default serial here) runs its runs."""
+    c = case(c) if isinstance(c, str) else c
+    made = generate_many([c], {c.name: out} if out is not None else None, executor)
+    return made[c.name]
+
+
+class SuiteFailed(RuntimeError):
+    """Some cases' references could not be made; the others were (``made``: name -> folder)."""
+
+    def __init__(self, failures: dict[str, str], made: dict[str, Path]):
+        self.failures, self.made = failures, made
+        super().__init__("; ".join(f"suite case {n}: {why}" for n, why in failures.items()))
+
+
+def generate_many(cases, outs: dict | None = None, executor=None, desc: str = "suite runs",
+                  progress: bool = False) -> dict[str, Path]:
+    """The references of ``cases`` (:func:`generate` of each), their runs as one study of
+    ``executor`` (default: serially here; ``Executor(N)``: on N local Dask workers, any order,
+    the same bytes: each run is the same code on the same config in a fresh process's state,
+    docs/guide/studies.md), then each reference assembled here from its finished runs.
+    ``outs``: name -> folder (default :data:`DATA`/name). A case whose run failed keeps its old
+    reference and is named in :class:`SuiteFailed`, raised after every other case is written;
+    a full disk or a stopped study (SIGINT) raises at once, no reference half-written."""
+    from ridge.runner.executor import Executor
+
+    cases = [case(c) if isinstance(c, str) else c for c in cases]
+    for c in cases:
+        if not c.has_reference:
+            raise ConfigError(f"suite case {c.name!r}: no reference: {c.refused}")
+    outs = {c.name: Path((outs or {}).get(c.name) or DATA / c.name) for c in cases}
+    executor = executor or Executor()
+    parent = Path(next(iter(outs.values()))).parent if outs else DATA
+    parent.mkdir(parents=True, exist_ok=True)
+    # the runs' folders beside the references (a cluster's workers share the file system the
+    # references are written to; a node's /tmp they may not)
+    with tempfile.TemporaryDirectory(prefix=".make-suite-", dir=parent) as work:
+        work = Path(work)
+        tasks = {c.name: reference_runs(c, work / c.name) for c in cases}
+        flat = [t for c in cases for t in tasks[c.name]]
+        outcomes = dict(zip((t.name for t in flat), executor.map(flat, desc, progress)))
+        made, failures = {}, {}
+        for c in cases:
+            bad = [outcomes[t.name] for t in tasks[c.name] if not outcomes[t.name].ok]
+            if bad:
+                failures[c.name] = "; ".join(f"run {o.name} {o.status}: {o.error}" for o in bad)
+                continue
+            try:
+                made[c.name] = assemble(c, work / c.name, outs[c.name])
+            except ConfigError as exc:
+                failures[c.name] = str(exc).removeprefix(f"suite case {c.name!r}: ")
+    if failures:
+        raise SuiteFailed(failures, made)
+    return made
+
+
+def assemble(c: SuiteCase, work: Path, out: Path) -> Path:
+    """Case ``c``'s reference folder at ``out`` from its finished runs in ``work``
+    (:func:`reference_runs`): the bounds, the tolerances, ``reference.json``; ``out`` is
+    replaced only once the whole folder is staged."""
     from ridge.verification.format import default_tolerance
 
-    c = case(c) if isinstance(c, str) else c
-    if not c.has_reference:
-        raise ConfigError(f"suite case {c.name!r}: no reference: {c.refused}")
-    out = Path(out) if out is not None else DATA / c.name
     if c.kind == "drag-curve":
         return _generate_drag(c, out)
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        if c.finite:
-            return _generate_finite(c, out, tmp)
-        base = _run(c, tmp / "default")
-        if not c.pair:   # the infinite layer must stand for the case's finite one
-            from ridge.verification.format import load_result
-            from ridge.verification.verifier import EXACT_END_LIMIT, exact_applies
-            applies, ratio = exact_applies(load_result(base))
-            if not applies:
-                raise ConfigError(f"suite case {c.name!r}: the clamped ends move the ridge by "
-                                  f"{ratio:.2g} of its height (> {EXACT_END_LIMIT:g}): lengthen "
-                                  "its layer, or the exact solution is not its reference")
-        fine = _run(c, tmp / "refined", refined=True, solver=c.pair[1] if c.pair else None)
-        bounds = _bounds(base, fine)
-        stage = _stage(c, base, tmp)
-        tolerances = {}
-        for key in bounds:
-            r, a = default_tolerance(key)
-            if c.pair:   # the FEM's gate bound and the pair's measured disagreement added
-                from ridge.verification.verifier import solver_bound
-                b = solver_bound(c.pair[0], key)
-                r, a = r + b.rtol, a + b.atol + bounds[key]["abs"]
-            tolerances[key] = {"rtol": r, "atol": a}
-        if c.pair:
-            method = (f"largest difference between our {c.pair[0].upper()} and our "
-                      f"{c.pair[1].upper()} on this case (two independent discretisations; no "
-                      "exact solution), per column; relative to the column's largest magnitude")
-            what = (f"our {c.pair[0].upper()} (default discretisation; no exact solution "
-                    "exists), with the measured FEM–BEM disagreement as its error bound")
-        else:
-            method = (f"largest difference between the exact solver's quadrature "
-                      f"({c.quadrature or 'the defaults'}) and a refined one "
-                      f"({c.refined or REFINED}), per column; relative to the column's largest "
-                      "magnitude")
-            what = _exact_method(base)
-        meta = {
-            "name": c.name, "title": c.title, "checks": c.checks, "format_version": 2,
-            "config": c.run_config(),
-            "reference": what,
-            "error_bound": bounds,
-            "error_bound_method": method,
-            **_digits_and_rule(bounds, tolerances),
-            "provenance": (f"{c.pair[0].upper()} and {c.pair[1].upper()} agree to the error "
-                           "bound above on this case; ridge verify checks a result against both, "
-                           "each with its gate bound and their point-by-point disagreement"
-                           if c.pair else
-                           "exact: this folder (the error bound above). Independent methods: our "
-                           "FEM and BEM agree with the exact solution to their gate tolerances on "
-                           "the paper's cases (FEM 1e-4, BEM 1e-3 on uy_max; "
-                           "ridge/verification/gate/*.toml, docs/guide/measured.md); for this case "
-                           "their agreement is not measured by the suite"),
-            "command": "python scripts/make_suite.py " + c.name,
-            "git_commit": _git_commit(),
-        }
-        _install(stage, out, meta)
+    if c.finite:
+        return _generate_finite(c, out, work)
+    base = work / "default"
+    if not c.pair:   # the infinite layer must stand for the case's finite one
+        from ridge.verification.format import load_result
+        from ridge.verification.verifier import EXACT_END_LIMIT, exact_applies
+        applies, ratio = exact_applies(load_result(base))
+        if not applies:
+            raise ConfigError(f"suite case {c.name!r}: the clamped ends move the ridge by "
+                              f"{ratio:.2g} of its height (> {EXACT_END_LIMIT:g}): lengthen "
+                              "its layer, or the exact solution is not its reference")
+    fine = work / "refined"
+    bounds = _bounds(base, fine)
+    stage = _stage(c, base, work)
+    tolerances = {}
+    for key in bounds:
+        r, a = default_tolerance(key)
+        if c.pair:   # the FEM's gate bound and the pair's measured disagreement added
+            from ridge.verification.verifier import solver_bound
+            b = solver_bound(c.pair[0], key)
+            r, a = r + b.rtol, a + b.atol + bounds[key]["abs"]
+        tolerances[key] = {"rtol": r, "atol": a}
+    if c.pair:
+        method = (f"largest difference between our {c.pair[0].upper()} and our "
+                  f"{c.pair[1].upper()} on this case (two independent discretisations; no "
+                  "exact solution), per column; relative to the column's largest magnitude")
+        what = (f"our {c.pair[0].upper()} (default discretisation; no exact solution "
+                "exists), with the measured FEM–BEM disagreement as its error bound")
+    else:
+        method = (f"largest difference between the exact solver's quadrature "
+                  f"({c.quadrature or 'the defaults'}) and a refined one "
+                  f"({c.refined or REFINED}), per column; relative to the column's largest "
+                  "magnitude")
+        what = _exact_method(base)
+    meta = {
+        "name": c.name, "title": c.title, "checks": c.checks, "format_version": 2,
+        "config": c.run_config(),
+        "reference": what,
+        "error_bound": bounds,
+        "error_bound_method": method,
+        **_digits_and_rule(bounds, tolerances),
+        "provenance": (f"{c.pair[0].upper()} and {c.pair[1].upper()} agree to the error "
+                       "bound above on this case; ridge verify checks a result against both, "
+                       "each with its gate bound and their point-by-point disagreement"
+                       if c.pair else
+                       "exact: this folder (the error bound above). Independent methods: our "
+                       "FEM and BEM agree with the exact solution to their gate tolerances on "
+                       "the paper's cases (FEM 1e-4, BEM 1e-3 on uy_max; "
+                       "ridge/verification/gate/*.toml, docs/guide/measured.md); for this case "
+                       "their agreement is not measured by the suite"),
+        "command": "python scripts/make_suite.py " + c.name,
+        "git_commit": _git_commit(),
+    }
+    _install(stage, out, meta)
     return out
 
 
@@ -268,7 +339,7 @@ def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
     from ridge.verification.format import default_tolerance
     from ridge.verification.verifier import FINITE_SAFETY
 
-    runs = [_run(c, tmp / f"level-{f:g}", level=f) for f in c.mesh_levels]
+    runs = [tmp / f"level-{f:g}" for f in c.mesh_levels]
     base = runs[-1]
     fine, coarse = _bounds(base, runs[-2]), _bounds(runs[-2], runs[-3])
     ratio = c.mesh_levels[-1] / c.mesh_levels[-2]
@@ -332,10 +403,15 @@ def _install(stage: Path, out: Path, meta: dict) -> None:
 
     atomic_write_text(stage / "reference.json", json.dumps(meta, indent=1, ensure_ascii=False)
                       + "\n")
-    if out.exists():
-        shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copytree(stage, out)
+    new = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    shutil.copytree(stage, new, dirs_exist_ok=True)
+    os.chmod(new, 0o755)   # mkdtemp's 0700 is not a committed folder's mode
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    if out.exists():
+        os.replace(out, old)
+    os.replace(new, out)   # renames: a reader never sees half a folder (for an instant none)
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _generate_drag(c: SuiteCase, out: Path) -> Path:

@@ -1,10 +1,12 @@
 """Sensitivity of each benchmark-suite case: the smallest change it detects.
 
-    python scripts/bench_suite.py [NAME ...] [--workers N | --scheduler ADDRESS]
+    python scripts/bench_suite.py [NAME ...] [--out DIR] [--runs DIR] [--resume]
+                                  [--workers N | --scheduler ADDRESS]
                                         -> results/suite/sensitivity.csv, .json, .png
 
 The changed runs of every case are one study (ridge.runner.executor: serially here, on N local
-Dask workers or on a running cluster; the same rows either way), then verified here.
+Dask workers or on a running cluster; the same rows either way), kept in --runs (a stopped scan
+continues with --resume), then verified here.
 
 For every suite case with a reference, our exact run with one change (a finite-strain case: our
 FEM on the references' base mesh, whose unchanged run is then the baseline of each change) is
@@ -44,7 +46,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ridge.runner.executor import Executor, Task, add_study_options  # noqa: E402
+from ridge.runner.executor import Executor, Task, add_study_options, clear_stale  # noqa: E402
 from ridge.suite import build  # noqa: E402
 from ridge.suite.cases import CASES, case  # noqa: E402
 
@@ -195,8 +197,9 @@ def _drag_sensitivity(c) -> list[dict]:
     return out
 
 
-def sensitivity(c, tmp: Path) -> list[dict]:
-    """The rows of case ``c``: its :func:`changed_runs`, finished in ``tmp``, verified."""
+def sensitivity(c, runs: Path, tmp: Path) -> list[dict]:
+    """The rows of case ``c``: its :func:`changed_runs`, finished in ``runs``, verified (the
+    results declaring the case written in ``tmp``)."""
     if c.kind == "drag-curve":
         return _drag_sensitivity(c)
     out = []
@@ -209,7 +212,7 @@ def sensitivity(c, tmp: Path) -> list[dict]:
                 "detected": "yes" if code0 else "no", "smallest": "—", "exit": code0})
     if c.finite:   # the changed runs are our FEM on its own mesh, the reference a refined
         # one: the change's effect is measured from the unchanged run on the same mesh
-        run = tmp / "run-none"
+        run = runs / "run-none"
         r0, code = _verdict(_declared(c, run, tmp / "res-own"))
         out.append({"change": "none (our FEM on the base mesh: the changes' baseline)",
                     "ratio": repr(r0), "detected": "yes" if code else "no", "smallest": "—",
@@ -221,7 +224,7 @@ def sensitivity(c, tmp: Path) -> list[dict]:
                         "smallest": f"no {key} in a {base['material']['model']} solid",
                         "exit": ""})
             continue
-        run = tmp / f"run-{key}"
+        run = runs / f"run-{key}"
         r, code = _verdict(_declared(c, run, tmp / f"res-{key}"))
         out.append({"change": f"{key} +1 %", "ratio": repr(r), "detected": "yes" if code else "no",
                     # linear in the change: r(δ) = r0 + (r − r0) δ/1 %, detected at r(δ) = 1
@@ -238,7 +241,7 @@ def sensitivity(c, tmp: Path) -> list[dict]:
         r, code = _verdict(_declared(c, ref_run, tmp / "res-shift", _shift))
         out.append({"change": "time shift of one step", "ratio": repr(r),
                     "detected": "yes" if code else "no", "smallest": "one step", "exit": code})
-    run = tmp / "run-nt"
+    run = runs / "run-nt"
     r, code = _verdict(_declared(c, run, tmp / "res-nt"))
     out.append({"change": "surface-tension term missing", "ratio": repr(r),
                 "detected": "yes" if code else "no",
@@ -263,6 +266,11 @@ def main(argv=None) -> int:
                     help="suite cases (default: all that have a reference)")
     ap.add_argument("--out", type=Path, default=OUT, help="where the table goes (default "
                     "results/suite; the book's suite pages are rewritten only from that one)")
+    ap.add_argument("--runs", type=Path, default=Path("out/suite-scan-runs"),
+                    help="the changed runs' folders, one per case (default out/suite-scan-runs); "
+                         "kept")
+    ap.add_argument("--resume", action="store_true", help="keep the finished runs of an "
+                    "earlier (stopped) command in --runs, resume the started ones")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     add_study_options(ap)
     args = ap.parse_args(argv)
@@ -270,6 +278,10 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     try:
         cases = [case(n) for n in args.names] or [c for c in CASES if c.has_reference]
+        for flag, folder in (("--out", args.out), ("--runs", args.runs)):
+            if folder is not None and folder.exists() and not folder.is_dir():
+                raise ConfigError(f"{flag} {folder}: must be a folder (or not exist yet); it "
+                                  "is a file")
         executor = Executor(args.workers, args.scheduler)
     except ConfigError as exc:
         print(f"bench_suite: error: {exc}", file=sys.stderr)
@@ -277,20 +289,26 @@ def main(argv=None) -> int:
     names = [c.name for c in cases]
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    # the changed runs of every case are one study; their folders beside the results (a
-    # cluster's workers share that file system, a node's /tmp they may not)
+    # the changed runs of every case are one study, in --runs (a cluster's workers share that
+    # file system, a node's /tmp they may not); the results verified are written beside
+    tasks = [t for c in cases for t in changed_runs(c, args.runs / c.name)]
+    try:
+        clear_stale(tasks, args.resume)
+        outcomes = executor.map(tasks, "changed runs", not args.quiet)
+    except KeyboardInterrupt:
+        print(f"bench_suite: stopped; nothing written, the finished runs are kept in "
+              f"{args.runs}: continue with --resume", file=sys.stderr)
+        return 130
+    bad = [o for o in outcomes if not o.ok]
+    for o in bad:
+        print(f"bench_suite: run {o.name} {o.status}: {o.error}", file=sys.stderr)
+    if bad:
+        print("bench_suite: nothing written", file=sys.stderr)
+        return 1
     with tempfile.TemporaryDirectory(prefix=".bench-suite-", dir=out) as work:
-        work = Path(work)
-        tasks = [t for c in cases for t in changed_runs(c, work / c.name)]
-        bad = [o for o in executor.map(tasks, "changed runs", not args.quiet) if not o.ok]
-        for o in bad:
-            print(f"bench_suite: run {o.name} {o.status}: {o.error}", file=sys.stderr)
-        if bad:
-            print("bench_suite: nothing written", file=sys.stderr)
-            return 1
         for c in cases:
             t1 = time.perf_counter()
-            rows += sensitivity(c, work / c.name)
+            rows += sensitivity(c, args.runs / c.name, Path(work) / c.name)
             print(f"{c.name}: verified in {time.perf_counter() - t1:.1f} s", flush=True)
     fields = ["case", "change", "ratio", "detected", "smallest", "exit"]
     if (out / "sensitivity.csv").exists():   # the other cases' rows are kept

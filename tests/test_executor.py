@@ -656,3 +656,41 @@ def test_a_cluster_starts_no_more_workers_than_runs_and_says_when_they_outnumber
     assert main(["run", str(write_sweep(tmp_path, two)), "--out", str(tmp_path / "sw2"),
                  "--quiet", "--workers", "2"]) == 0
     assert started == [2, 2] and "warning" not in capsys.readouterr().err
+
+
+def test_clear_stale_keeps_only_runs_a_resumed_study_can_continue(tmp_path):
+    """The suite scripts' --runs (ridge.runner.executor.clear_stale): afresh every folder goes;
+    resumed, a finished run of the task's config stays and one of another config (the case
+    changed), a folder of other files and a file in the run's place go; an empty folder stays."""
+    from ridge.runner.config import parse_config
+    from ridge.runner.executor import Task, _normal, clear_stale
+
+    cfg = parse_config({"case": "static", "solver": "fourier"})
+    other = parse_config({"case": "static", "solver": "fourier", "material": {"G": 2.0}})
+    names = ("same", "another", "junk", "empty", "file")
+    tasks = [Task(n, cfg, tmp_path / n) for n in names]
+
+    def lay_out():
+        for n in names:
+            folder = tmp_path / n
+            if n == "file":
+                folder.write_text("not a run\n")
+                continue
+            folder.mkdir()
+            if n in ("same", "another"):
+                summary = {"status": "ok", "config": _normal(cfg if n == "same" else other)}
+                (folder / "summary.json").write_text(json.dumps(summary))
+            elif n == "junk":
+                (folder / "notes.txt").write_text("x\n")
+
+    lay_out()
+    clear_stale(tasks, resume=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty", "same"]
+    assert (tmp_path / "same" / "summary.json").is_file()
+    for p in tmp_path.iterdir():
+        import shutil
+        shutil.rmtree(p)
+    lay_out()
+    clear_stale(tasks, resume=False)
+    assert list(tmp_path.iterdir()) == []
+

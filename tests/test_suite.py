@@ -170,22 +170,66 @@ def test_a_case_whose_run_fails_keeps_its_reference_and_the_others_are_made(tmp_
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper-static", "steady-ridge"]
 
 
+def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
+    """Ctrl-C (SIGINT) during make_suite's runs: one line, exit 130, no reference written, the
+    finished runs kept in --runs; --resume then keeps them (the same files, not run again) and
+    makes the reference; a command without --resume makes its runs afresh."""
+    import signal
+    import time
+
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    cmd = [sys.executable, str(ROOT / "scripts" / "make_suite.py"), "paper-static",
+           "de-pascalis", "--runs", str(runs), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    started = runs / "de-pascalis" / "level-2" / "run.json"   # paper-static's runs done
+    deadline = time.monotonic() + 120
+    while not started.is_file() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert started.is_file(), proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "continue with --resume" in lines[0], err
+    assert not out.exists()
+    finished = {p: p.stat().st_mtime_ns for p in (runs / "paper-static").glob("*/summary.json")}
+    assert len(finished) == 2 and (runs / "de-pascalis" / "level-1" / "summary.json").is_file()
+    resumed = [*cmd[:2], "paper-static", *cmd[4:], "--resume"]
+    p = subprocess.run(resumed, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert {f: f.stat().st_mtime_ns for f in finished} == finished   # kept, not run again
+    assert _bytes(out / "paper-static") == _bytes(_made_serially(tmp_path, "paper-static"))
+    p = subprocess.run(resumed[:-1], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert all(f.stat().st_mtime_ns != t for f, t in finished.items())   # afresh
+
+
+def _made_serially(tmp_path: Path, name: str) -> Path:
+    return build.generate(name, tmp_path / "serial" / name)
+
+
 @pytest.mark.parametrize("script", ["make_suite.py", "bench_suite.py"])
 @pytest.mark.parametrize("args, says", [
     (["no-such-case"], "suite case 'no-such-case': unknown; allowed: "),
     (["paper-static", "--workers", "0"], "--workers 0: must be an integer >= 1"),
     (["paper-static", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
      "--workers 2 with --scheduler tcp://127.0.0.1:1: give one of them"),
+    (["paper-static", "--runs", "{file}"], "--runs {file}: must be a folder"),
 ])
 def test_the_suite_scripts_refuse_bad_input_in_one_line(tmp_path, script, args, says):
-    extra = ["--out", str(tmp_path / "out")] if script == "bench_suite.py" else []
+    (tmp_path / "a-file").write_text("not a folder\n")
+    args = [a.replace("{file}", str(tmp_path / "a-file")) for a in args]
+    says = says.replace("{file}", str(tmp_path / "a-file"))
+    extra = ([] if "--runs" in args else ["--runs", str(tmp_path / "runs")]) + (
+        ["--out", str(tmp_path / "out")] if script == "bench_suite.py" else [])
     before = _bytes(build.DATA / "paper-static")
     p = subprocess.run([sys.executable, str(ROOT / "scripts" / script), *args, *extra],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], p.stderr
-    assert _bytes(build.DATA / "paper-static") == before and not (tmp_path / "out").exists()
+    assert _bytes(build.DATA / "paper-static") == before
+    assert not (tmp_path / "out").exists() and not (tmp_path / "runs").exists()
 
 
 def test_the_sensitivity_scan_on_two_workers_writes_the_serial_table(tmp_path):
@@ -196,7 +240,8 @@ def test_the_sensitivity_scan_on_two_workers_writes_the_serial_table(tmp_path):
     for w in (1, 2):
         out = tmp_path / f"w{w}"
         p = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_suite.py"),
-                            "paper-static", "--out", str(out), "--quiet", "--workers", str(w)],
+                            "paper-static", "--out", str(out), "--runs", str(tmp_path / "runs"),
+                            "--quiet", "--workers", str(w)],
                            capture_output=True, text=True, timeout=300)
         assert p.returncode == 0, p.stderr
         tables[w] = (out / "sensitivity.csv").read_bytes()

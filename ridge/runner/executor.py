@@ -66,7 +66,8 @@ from ridge.runner.workers import WORKER_ENVIRON, WORKER_PRELOAD, forked, start_w
 __all__ = ["Task", "Outcome", "Executor", "run_task", "RETRIES", "STATUSES", "DASK_MISSING",
            "ClusterLost", "NO_WORKERS_S", "release_heap", "one_arena", "heap_in_use_mb",
            "heap_freed_mb", "KEEP_FREED_MB", "WORKER_ENVIRON", "WORKER_PRELOAD",
-           "start_worker_server", "unguarded_study", "check_workers", "add_study_options"]
+           "start_worker_server", "unguarded_study", "check_workers", "add_study_options",
+           "clear_stale"]
 
 #: how often a run is tried again after its worker died or it raised an unexpected exception
 RETRIES = 3
@@ -306,6 +307,37 @@ def _finished(task: Task) -> dict | None:
         raise ConfigError(f"{task.out} holds a finished run of another config; rerun the study "
                           "with --force")
     return summary
+
+
+def clear_stale(tasks: list[Task], resume: bool) -> None:
+    """Ready the folders of a study whose runs are its own scratch (the suite scripts'
+    ``--runs``): afresh (``resume`` False) every task's folder is removed; resumed, only a
+    folder whose run cannot be continued — a finished or started run of another config (the
+    case changed since), or files that are no run of ridge — so that :func:`run_task` keeps
+    the finished runs and resumes the started ones."""
+    import shutil
+
+    from ridge.runner.driver import RUN_FILE, check_started_with
+
+    for task in tasks:
+        out = Path(task.out)
+        if not out.exists():
+            continue
+        if resume:
+            try:
+                if _finished(task) is not None:
+                    continue
+                if (out / RUN_FILE).is_file():
+                    check_started_with(out, RUN_FILE, "run", task.config)
+                    continue
+            except ConfigError:
+                pass
+            if out.is_dir() and not any(out.iterdir()):
+                continue
+        if out.is_dir() and not out.is_symlink():
+            shutil.rmtree(out)
+        else:
+            out.unlink()
 
 
 def run_task(task: Task, alone: bool = False) -> Outcome:

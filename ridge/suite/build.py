@@ -211,15 +211,21 @@ class SuiteFailed(RuntimeError):
 
 
 def generate_many(cases, outs: dict | None = None, executor=None, desc: str = "suite runs",
-                  progress: bool = False) -> dict[str, Path]:
+                  progress: bool = False, runs: Path | None = None,
+                  resume: bool = False) -> dict[str, Path]:
     """The references of ``cases`` (:func:`generate` of each), their runs as one study of
     ``executor`` (default: serially here; ``Executor(N)``: on N local Dask workers, any order,
     the same bytes: each run is the same code on the same config in a fresh process's state,
     docs/guide/studies.md), then each reference assembled here from its finished runs.
-    ``outs``: name -> folder (default :data:`DATA`/name). A case whose run failed keeps its old
+    ``outs``: name -> folder (default :data:`DATA`/name). ``runs``: the runs' folders
+    (``runs/<case>/<run>``, kept; default a temporary folder beside the first output); made
+    afresh, or with ``resume`` the finished runs kept and the started ones resumed
+    (:func:`ridge.runner.executor.clear_stale`). A case whose run failed keeps its old
     reference and is named in :class:`SuiteFailed`, raised after every other case is written;
     a full disk or a stopped study (SIGINT) raises at once, no reference half-written."""
-    from ridge.runner.executor import Executor
+    import contextlib
+
+    from ridge.runner.executor import Executor, clear_stale
 
     cases = [case(c) if isinstance(c, str) else c for c in cases]
     for c in cases:
@@ -227,14 +233,17 @@ def generate_many(cases, outs: dict | None = None, executor=None, desc: str = "s
             raise ConfigError(f"suite case {c.name!r}: no reference: {c.refused}")
     outs = {c.name: Path((outs or {}).get(c.name) or DATA / c.name) for c in cases}
     executor = executor or Executor()
-    parent = Path(next(iter(outs.values()))).parent if outs else DATA
-    parent.mkdir(parents=True, exist_ok=True)
-    # the runs' folders beside the references (a cluster's workers share the file system the
-    # references are written to; a node's /tmp they may not)
-    with tempfile.TemporaryDirectory(prefix=".make-suite-", dir=parent) as work:
-        work = Path(work)
+    with contextlib.ExitStack() as stack:
+        if runs is None:   # beside the references: a cluster's workers share the file system
+            # the references are written to; a node's /tmp they may not
+            parent = next(iter(outs.values())).parent if outs else DATA
+            parent.mkdir(parents=True, exist_ok=True)
+            runs = stack.enter_context(tempfile.TemporaryDirectory(prefix=".make-suite-",
+                                                                   dir=parent))
+        work = Path(runs)
         tasks = {c.name: reference_runs(c, work / c.name) for c in cases}
         flat = [t for c in cases for t in tasks[c.name]]
+        clear_stale(flat, resume)
         outcomes = dict(zip((t.name for t in flat), executor.map(flat, desc, progress)))
         made, failures = {}, {}
         for c in cases:
@@ -255,12 +264,19 @@ def assemble(c: SuiteCase, work: Path, out: Path) -> Path:
     """Case ``c``'s reference folder at ``out`` from its finished runs in ``work``
     (:func:`reference_runs`): the bounds, the tolerances, ``reference.json``; ``out`` is
     replaced only once the whole folder is staged."""
-    from ridge.verification.format import default_tolerance
-
     if c.kind == "drag-curve":
         return _generate_drag(c, out)
-    if c.finite:
-        return _generate_finite(c, out, work)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f".{out.name}.stage-", dir=out.parent) as stage:
+        if c.finite:
+            return _generate_finite(c, out, work, Path(stage))
+        return _generate_exact(c, out, work, Path(stage))
+
+
+def _generate_exact(c: SuiteCase, out: Path, work: Path, staging: Path) -> Path:
+    """An exact (or FEM–BEM pair) case: the default run's CSVs, bounded by the refined run."""
+    from ridge.verification.format import default_tolerance
+
     base = work / "default"
     if not c.pair:   # the infinite layer must stand for the case's finite one
         from ridge.verification.format import load_result
@@ -272,7 +288,7 @@ def assemble(c: SuiteCase, work: Path, out: Path) -> Path:
                               "its layer, or the exact solution is not its reference")
     fine = work / "refined"
     bounds = _bounds(base, fine)
-    stage = _stage(c, base, work)
+    stage = _stage(c, base, staging)
     tolerances = {}
     for key in bounds:
         r, a = default_tolerance(key)
@@ -331,7 +347,7 @@ def _stage(c: SuiteCase, base: Path, tmp: Path) -> Path:
     return stage
 
 
-def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
+def _generate_finite(c: SuiteCase, out: Path, tmp: Path, staging: Path) -> Path:
     """A finite-strain case: our FEM at the three :attr:`SuiteCase.mesh_levels`; the finest
     written, its bound ``FINITE_SAFETY`` × its difference from the level before (the two-grid
     convergence index at order one, ridge.verification.verifier) or, where the three levels
@@ -358,7 +374,7 @@ def _generate_finite(c: SuiteCase, out: Path, tmp: Path) -> Path:
         else:
             diff = FINITE_SAFETY * max(d_fine, d_coarse)
         bounds[key] = {**_bound(diff, b["scale"]), "observed_order": p}
-    stage = _stage(c, base, tmp)
+    stage = _stage(c, base, staging)
     from ridge.problem.columns import SOLVER_COLUMNS
 
     tolerances = {}

@@ -694,3 +694,17 @@ def test_clear_stale_keeps_only_runs_a_resumed_study_can_continue(tmp_path):
     clear_stale(tasks, resume=False)
     assert list(tmp_path.iterdir()) == []
 
+
+def test_a_worker_is_sent_one_run_at_a_time():
+    """The embedded cluster's scheduler sends each single-threaded worker one run at a time
+    (Dask's worker-saturation 1.0; at its default 1.1 each worker held ceil(1.1) = 2, and a
+    run queued behind a long one waited while the other worker took later runs: the suite's
+    references on two workers, 452 s against 386 s; ridge/runner/executor.py)."""
+    from ridge.runner.executor import Executor
+
+    ex = Executor(2)
+    with ex.session():
+        client, _ = ex._open
+        saturation = client.run_on_scheduler(lambda dask_scheduler:
+                                             dask_scheduler.WORKER_SATURATION)
+    assert saturation == 1.0

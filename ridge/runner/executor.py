@@ -559,7 +559,15 @@ class Executor:
         environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}),
                    **WORKER_ENVIRON}
         method = "forkserver" if forked(environ) else "spawn"
-        with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES,
+        # each worker is sent one run at a time (its one thread), not ceil(1.1 x 1) = 2 (Dask's
+        # queueing, worker-saturation 1.1, the default): a run queued behind a long one on its
+        # worker waited while the other worker took later runs. scripts/make_suite.py on two
+        # workers: its longest run started at 136 s, behind the second longest on the same
+        # worker, and the suite took 452 s; at 1.0 it starts at 41 s, the suite 386 s (each
+        # run's start and end from its run.json and summary.json); a run now goes to the
+        # first worker that is free. (A --scheduler cluster keeps its own setting.)
+        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.scheduler.allowed-failures": RETRIES,
                               "distributed.worker.profile.enabled": False,
                               "distributed.worker.multiprocessing-method": method,
                               "distributed.nanny.pre-spawn-environ": environ}):

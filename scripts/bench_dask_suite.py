@@ -4,11 +4,12 @@ local Dask cluster; writes ``results/dask/suite.json``.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/bench_dask_suite.py [--repeats 2] [NAME ...]
 
-1. **Per run** (for the bounds): every reference's runs once, serially in this process
-   (``ridge.suite.build.reference_runs`` on ``Executor(1)``), each run's ``wall_seconds``.
-2. **End to end**, alternating serial and parallel ``repeats`` times: ``python
-   scripts/make_suite.py NAME... --out DIR --quiet`` and the same with ``--workers N``, each a
-   command of its own (its start and imports included), timed from launch to exit.
+1. **End to end**, alternating serial and parallel ``repeats`` times: ``python
+   scripts/make_suite.py NAME... --out DIR --runs DIR-runs --quiet`` and the same with
+   ``--workers N``, each a command of its own (its start and imports included), timed from
+   launch to exit.
+2. **Per run** (for the bounds): each run's ``wall_seconds`` in the first serial command's
+   ``--runs`` folder (the runs alone, one after another).
 3. **Identity**: every file of every reference of each parallel command against the first
    serial command's, byte for byte.
 
@@ -37,18 +38,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _per_run(names: list[str], work: Path) -> list[dict]:
-    """Every reference's runs once, serially here: ``[{run, seconds}]``."""
-    from ridge.runner.executor import Executor
-    from ridge.suite.build import reference_runs
-    from ridge.suite.cases import case
-
-    tasks = [t for n in names for t in reference_runs(case(n), work / n)]
-    outcomes = Executor(1).map(tasks, "runs", progress=False)
-    bad = [o for o in outcomes if not o.ok]
-    if bad:
-        sys.exit(f"bench_dask_suite: run {bad[0].name} {bad[0].status}: {bad[0].error}")
-    return [{"run": o.name, "seconds": o.summary["wall_seconds"]} for o in outcomes]
+def _per_run(runs: Path) -> list[dict]:
+    """Each run's ``wall_seconds`` in a serial command's --runs folder: ``[{run, seconds}]``."""
+    return [{"run": str(p.parent.relative_to(runs)),
+             "seconds": json.loads(p.read_text())["wall_seconds"]}
+            for p in sorted(runs.glob("*/*/summary.json"))]
 
 
 def _lpt(seconds: list[float], workers: int) -> float:
@@ -61,7 +55,8 @@ def _lpt(seconds: list[float], workers: int) -> float:
 
 def _command(names: list[str], out: Path, workers: int) -> float:
     cmd = [sys.executable, str(ROOT / "scripts" / "make_suite.py"), *names, "--out", str(out),
-           "--quiet"] + (["--workers", str(workers)] if workers > 1 else [])
+           "--runs", f"{out}-runs", "--quiet"] + (["--workers", str(workers)] if workers > 1
+                                                   else [])
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True,
                        env={**os.environ, "OMP_NUM_THREADS": "1"})
@@ -92,13 +87,13 @@ def main(argv=None) -> int:
         case(n)
     work = Path(tempfile.mkdtemp(prefix="bench-dask-suite-"))
     try:
-        print("per run, serially in this process ...", flush=True)
-        runs = _per_run(names, work / "runs")
         serial, parallel, identical = [], [], []
         for i in range(args.repeats):
             serial.append(_command(names, work / f"serial-{i}", 1))
             parallel.append(_command(names, work / f"parallel-{i}", args.workers))
             identical.append(_identical(work / "serial-0", work / f"parallel-{i}"))
+            if i == 0:
+                runs = _per_run(work / "serial-0-runs")
             print(f"repeat {i + 1}: serial {serial[-1]:.1f} s, --workers {args.workers} "
                   f"{parallel[-1]:.1f} s, identical {identical[-1]}", flush=True)
     finally:

@@ -47,6 +47,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ridge.runner.executor import Executor, Task, add_study_options, clear_stale  # noqa: E402
+from ridge.runner import rundir  # noqa: E402
 from ridge.suite import build  # noqa: E402
 from ridge.suite.cases import CASES, case  # noqa: E402
 
@@ -291,25 +292,28 @@ def main(argv=None) -> int:
     rows = []
     # the changed runs of every case are one study, in --runs (a cluster's workers share that
     # file system, a node's /tmp they may not); the results verified are written beside
-    tasks = [t for c in cases for t in changed_runs(c, args.runs / c.name)]
     try:
-        clear_stale(tasks, args.resume)
-        outcomes = executor.map(tasks, "changed runs", not args.quiet)
+        with rundir.locked(args.runs, "--runs"):   # one scan at a time in a folder of runs
+            tasks = [t for c in cases for t in changed_runs(c, args.runs / c.name)]
+            clear_stale(tasks, args.resume)
+            bad = [o for o in executor.map(tasks, "changed runs", not args.quiet) if not o.ok]
+            for o in bad:
+                print(f"bench_suite: run {o.name} {o.status}: {o.error}", file=sys.stderr)
+            if bad:
+                print("bench_suite: nothing written", file=sys.stderr)
+                return 1
+            with tempfile.TemporaryDirectory(prefix=".bench-suite-", dir=out) as work:
+                for c in cases:
+                    t1 = time.perf_counter()
+                    rows += sensitivity(c, args.runs / c.name, Path(work) / c.name)
+                    print(f"{c.name}: verified in {time.perf_counter() - t1:.1f} s", flush=True)
+    except ConfigError as exc:
+        print(f"bench_suite: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"bench_suite: stopped; nothing written, the finished runs are kept in "
               f"{args.runs}: continue with --resume", file=sys.stderr)
         return 130
-    bad = [o for o in outcomes if not o.ok]
-    for o in bad:
-        print(f"bench_suite: run {o.name} {o.status}: {o.error}", file=sys.stderr)
-    if bad:
-        print("bench_suite: nothing written", file=sys.stderr)
-        return 1
-    with tempfile.TemporaryDirectory(prefix=".bench-suite-", dir=out) as work:
-        for c in cases:
-            t1 = time.perf_counter()
-            rows += sensitivity(c, args.runs / c.name, Path(work) / c.name)
-            print(f"{c.name}: verified in {time.perf_counter() - t1:.1f} s", flush=True)
     fields = ["case", "change", "ratio", "detected", "smallest", "exit"]
     if (out / "sensitivity.csv").exists():   # the other cases' rows are kept
         with open(out / "sensitivity.csv", newline="") as fh:

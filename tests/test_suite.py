@@ -204,6 +204,40 @@ def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     assert all(f.stat().st_mtime_ns != t for f, t in finished.items())   # afresh
 
 
+@pytest.mark.parametrize("script", ["make_suite.py", "bench_suite.py"])
+def test_a_second_study_in_the_same_runs_folder_is_refused(tmp_path, script):
+    """Two suite commands on one --runs at once: the second would clear the first's runs; it
+    refuses in one line naming --runs (exit 2) and touches nothing."""
+    from ridge.runner import rundir
+
+    runs = tmp_path / "runs"
+    with rundir.locked(runs, "--runs"):
+        (runs / "paper-static").mkdir()
+        p = subprocess.run([sys.executable, str(ROOT / "scripts" / script), "paper-static",
+                            "--runs", str(runs), "--out", str(tmp_path / "out"), "--quiet"],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, (p.stdout, p.stderr)
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and f"--runs {runs}: another ridge run is writing into it" \
+            in lines[0], p.stderr
+        assert sorted(f.name for f in runs.iterdir()) == [rundir.LOCK, "paper-static"]
+        assert not any((runs / "paper-static").iterdir())
+
+
+def test_a_path_case_run_in_a_relative_runs_folder_reads_its_path(tmp_path, monkeypatch):
+    """make_suite's default --runs is relative (out/suite-runs): the stick-slip path's file is
+    named absolutely in the run's config (a relative name was read relative to the run's own
+    folder, and every path case failed: found by scripts/bench_dask_suite.py)."""
+    from ridge.runner.config import load_config
+    from ridge.suite.cases import case
+
+    monkeypatch.chdir(tmp_path)
+    task = build.case_task(case("stick-slip"), Path("out/suite-runs/stick-slip/default"))
+    path = Path(task.config.as_dict()["load"]["path"])
+    assert path.is_absolute() and path.is_file()
+    assert path == tmp_path / "out" / "suite-runs" / "stick-slip" / "default-path.csv"
+
+
 def _made_serially(tmp_path: Path, name: str) -> Path:
     return build.generate(name, tmp_path / "serial" / name)
 

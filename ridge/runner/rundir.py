@@ -67,29 +67,29 @@ class InjectedKill(BaseException):
 
 # --- the lock ---------------------------------------------------------------------------------
 
-def _take(out: Path) -> tuple[int | None, str | None, Path | None]:
+def _take(out: Path, flag: str = "--out") -> tuple[int | None, str | None, Path | None]:
     """Rank 0: make the folder if needed and hold its lock: ``(fd, error, created)``, with
     ``created`` the highest folder this call made (None: ``out`` existed)."""
     missing = [p for p in (out, *out.absolute().parents) if not p.exists()]
     created = missing[-1] if missing else None
     if out.exists() and not out.is_dir():
-        return None, f"--out {out}: exists and is not a folder", None
+        return None, f"{flag} {out}: exists and is not a folder", None
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         probe = next((a for a in out.absolute().parents if a.exists()), Path("/"))
-        return None, f"--out {out}: {probe} is not a writable folder ({exc.strerror})", None
+        return None, f"{flag} {out}: {probe} is not a writable folder ({exc.strerror})", None
     path = out / LOCK
     for _ in range(10):  # the holder may unlink the file between our open and our flock
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            return None, f"--out {out}: {out} is not a writable folder ({exc.strerror})", created
+            return None, f"{flag} {out}: {out} is not a writable folder ({exc.strerror})", created
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
-            return None, (f"--out {out}: another ridge run is writing into it (it holds {path}); "
+            return None, (f"{flag} {out}: another ridge run is writing into it (it holds {path}); "
                           "wait for it or choose another folder"), created
         try:
             same = os.stat(path).st_ino == os.fstat(fd).st_ino
@@ -98,17 +98,18 @@ def _take(out: Path) -> tuple[int | None, str | None, Path | None]:
         if same:
             return fd, None, created
         os.close(fd)
-    return None, f"--out {out}: cannot take the lock {path}", created
+    return None, f"{flag} {out}: cannot take the lock {path}", created
 
 
 @contextlib.contextmanager
-def locked(out: Path):
-    """Hold ``out``'s lock for the ``with`` body (rank 0 takes it, every rank learns the outcome).
+def locked(out: Path, flag: str = "--out"):
+    """Hold ``out``'s lock for the ``with`` body (rank 0 takes it, every rank learns the outcome);
+    a refusal names ``out`` as the option ``flag`` (the command's name for the folder).
 
     A :class:`ConfigError` in the body (bad input: nothing was written) removes the folder again
     when this call created it and nothing else is in it."""
     out = Path(out)
-    fd, err, created = _take(out) if mpi.is_root() else (None, None, None)
+    fd, err, created = _take(out, flag) if mpi.is_root() else (None, None, None)
     if mpi.size() > 1:
         err = mpi.comm().bcast(err, root=0)
     if err is not None:

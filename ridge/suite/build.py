@@ -93,7 +93,8 @@ def case_task(c: SuiteCase, out: Path, cfg: dict | None = None, level: float = 1
     cfg = c.run_config() if cfg is None else cfg
     out.parent.mkdir(parents=True, exist_ok=True)
     if c.path:
-        path_file = out.parent / f"{out.name}-path.csv"
+        path_file = (out.parent / f"{out.name}-path.csv").absolute()   # a relative path
+        # would be read relative to the run's folder
         path_file.write_text(_path_csv(c))
         cfg = merge_tables(cfg, {"load": {"path": str(path_file)}})
     if c.finite:
@@ -240,6 +241,9 @@ def generate_many(cases, outs: dict | None = None, executor=None, desc: str = "s
             parent.mkdir(parents=True, exist_ok=True)
             runs = stack.enter_context(tempfile.TemporaryDirectory(prefix=".make-suite-",
                                                                    dir=parent))
+        else:   # one study at a time in a folder of runs (a second would clear the first's)
+            from ridge.runner import rundir
+            stack.enter_context(rundir.locked(Path(runs), "--runs"))
         work = Path(runs)
         tasks = {c.name: reference_runs(c, work / c.name) for c in cases}
         flat = [t for c in cases for t in tasks[c.name]]

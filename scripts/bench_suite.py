@@ -46,10 +46,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ridge.runner.executor import Executor, Task, add_study_options, clear_stale  # noqa: E402
+from ridge.runner.executor import Task, clear_stale  # noqa: E402
 from ridge.runner import rundir  # noqa: E402
-from ridge.suite import build  # noqa: E402
-from ridge.suite.cases import CASES, case  # noqa: E402
+from ridge.suite import build, command  # noqa: E402
+from ridge.suite.cases import CASES  # noqa: E402
 
 OUT = ROOT / "results" / "suite"
 SCALE_NO_TENSION = 1e8
@@ -257,33 +257,17 @@ def sensitivity(c, runs: Path, tmp: Path) -> list[dict]:
 
 
 def main(argv=None) -> int:
-    import argparse
-
     from ridge.problem.schema import ConfigError
     from ridge.runner.output import atomic_write_text, git_commit, write_study_json
 
-    ap = argparse.ArgumentParser(prog="bench_suite.py", description=__doc__.splitlines()[0])
-    ap.add_argument("names", nargs="*", metavar="NAME",
-                    help="suite cases (default: all that have a reference)")
-    ap.add_argument("--out", type=Path, default=OUT, help="where the table goes (default "
-                    "results/suite; the book's suite pages are rewritten only from that one)")
-    ap.add_argument("--runs", type=Path, default=Path("out/suite-scan-runs"),
-                    help="the changed runs' folders, one per case (default out/suite-scan-runs); "
-                         "kept")
-    ap.add_argument("--resume", action="store_true", help="keep the finished runs of an "
-                    "earlier (stopped) command in --runs, resume the started ones")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_study_options(ap)
-    args = ap.parse_args(argv)
+    args = command.parser("bench_suite.py", __doc__.splitlines()[0],
+                          "where the table goes (default results/suite; the book's suite pages "
+                          "are rewritten only from that one)", "out/suite-scan-runs",
+                          OUT).parse_args(argv)
     out = args.out
     t0 = time.perf_counter()
     try:
-        cases = [case(n) for n in args.names] or [c for c in CASES if c.has_reference]
-        for flag, folder in (("--out", args.out), ("--runs", args.runs)):
-            if folder is not None and folder.exists() and not folder.is_dir():
-                raise ConfigError(f"{flag} {folder}: must be a folder (or not exist yet); it "
-                                  "is a file")
-        executor = Executor(args.workers, args.scheduler)
+        cases, executor = command.setup(args)
     except ConfigError as exc:
         print(f"bench_suite: error: {exc}", file=sys.stderr)
         return 2

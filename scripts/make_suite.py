@@ -12,38 +12,21 @@ out/suite-runs): a command stopped (Ctrl-C) continues with --resume, which keeps
 runs and resumes the started ones; without it every run is made afresh. A case whose run fails
 keeps its old reference and is named on stderr (exit 1); the others are written."""
 
-import argparse
 import sys
 import time
-from pathlib import Path
 
 from ridge.problem.schema import ConfigError
-from ridge.runner.executor import Executor, add_study_options
+from ridge.suite import command
 from ridge.suite.build import SuiteFailed, generate_many, write_pages
-from ridge.suite.cases import CASES, case
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="make_suite.py", description=__doc__.splitlines()[0])
-    ap.add_argument("names", nargs="*", metavar="NAME", help="suite cases (default: all "
-                    "that have a reference)")
-    ap.add_argument("--out", type=Path, help="write the references into OUT/<name> instead "
-                    "(the book's pages are then not rewritten)")
-    ap.add_argument("--runs", type=Path, default=Path("out/suite-runs"),
-                    help="the runs' folders, one per case (default out/suite-runs); kept")
-    ap.add_argument("--resume", action="store_true", help="keep the finished runs of an "
-                    "earlier (stopped) command in --runs, resume the started ones")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_study_options(ap)
-    args = ap.parse_args(argv)
+    args = command.parser("make_suite.py", __doc__.splitlines()[0],
+                          "write the references into OUT/<name> instead (the book's pages are "
+                          "then not rewritten)", "out/suite-runs").parse_args(argv)
     t0 = time.perf_counter()
     try:
-        cases = [case(n) for n in args.names] or [c for c in CASES if c.has_reference]
-        for flag, folder in (("--out", args.out), ("--runs", args.runs)):
-            if folder is not None and folder.exists() and not folder.is_dir():
-                raise ConfigError(f"{flag} {folder}: must be a folder (or not exist yet); it "
-                                  "is a file")
-        executor = Executor(args.workers, args.scheduler)
+        cases, executor = command.setup(args)
     except ConfigError as exc:
         print(f"make_suite: error: {exc}", file=sys.stderr)
         return 2

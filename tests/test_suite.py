@@ -181,19 +181,21 @@ def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     cmd = [sys.executable, str(ROOT / "scripts" / "make_suite.py"), "paper-static",
            "de-pascalis", "--runs", str(runs), "--out", str(out), "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    started = runs / "de-pascalis" / "level-2" / "run.json"   # paper-static's runs done
-    deadline = time.monotonic() + 120
+    # paper-static's runs done, de-pascalis's first FEM run started: a static run stops at its
+    # step's end, so the stop waits for that solve (seconds; a minute on a loaded machine)
+    started = runs / "de-pascalis" / "level-1" / "run.json"
+    deadline = time.monotonic() + 300
     while not started.is_file() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert started.is_file(), proc.communicate()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "continue with --resume" in lines[0], err
     assert not out.exists()
     finished = {p: p.stat().st_mtime_ns for p in (runs / "paper-static").glob("*/summary.json")}
-    assert len(finished) == 2 and (runs / "de-pascalis" / "level-1" / "summary.json").is_file()
+    assert len(finished) == 2 and not (runs / "de-pascalis" / "level-4").exists()
     resumed = [*cmd[:2], "paper-static", *cmd[4:], "--resume"]
     p = subprocess.run(resumed, capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
@@ -268,7 +270,7 @@ def test_the_suite_scripts_refuse_bad_input_in_one_line(tmp_path, script, args, 
 
 def test_the_sensitivity_scan_on_two_workers_writes_the_serial_table(tmp_path):
     """scripts/bench_suite.py --workers 2 writes the serial scan's table byte for byte, whose
-    rows are the committed ones: the verdicts exactly, each ratio to 1e-9 (another numpy
+    rows are the committed ones: the verdicts exactly, each ratio to 1e-6 (another numpy
     rounds the exact solver's sums otherwise; a detection is a ratio > 1 at a 1 % change)."""
     tables = {}
     for w in (1, 2):
@@ -291,7 +293,10 @@ def test_the_sensitivity_scan_on_two_workers_writes_the_serial_table(tmp_path):
         assert {k: v for k, v in a.items() if k != "ratio"} == \
             {k: v for k, v in b.items() if k != "ratio"}
         ra, rb = float(a["ratio"]), float(b["ratio"])
-        assert (math.isnan(ra) and math.isnan(rb)) or math.isclose(ra, rb, rel_tol=1e-9), a
+        # the reference against itself is round-off (1e-12 here, 5e-13 with Debian 13's numpy):
+        # a ratio far below 1e-6 has no digits, and a detection is a ratio above 1
+        assert (math.isnan(ra) and math.isnan(rb)) or \
+            math.isclose(ra, rb, rel_tol=1e-6, abs_tol=1e-6), a
 
 
 @pytest.mark.parametrize("name", REFERENCED)

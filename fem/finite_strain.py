@@ -348,8 +348,9 @@ class FiniteStrainSolver:
         prefix = options_prefix("finite")
         snes.setOptionsPrefix(prefix)
         snes.setType("newtonls")
-        snes.setFunction(self._snes_residual, self.b)
-        snes.setJacobian(self._snes_jacobian, self.A)
+        self._raised = None  # what a callback raised (_callback)
+        snes.setFunction(self._callback(self._snes_residual), self.b)
+        snes.setJacobian(self._callback(self._snes_jacobian), self.A)
         # the residual scale of the problem: the load vector at full γ (the residual of u = 0);
         # a step's Newton stops at rtol of its own first residual OR rtol of this scale (a small
         # increment starts near convergence: rtol of its first residual alone would sit below
@@ -377,8 +378,8 @@ class FiniteStrainSolver:
         self._atol = atol
         # the residual tests above, and the error-oriented one on the full Newton correction
         # (recorded before the line search scales it): _converged, _precheck
-        snes.setConvergenceTest(self._converged)
-        snes.setLineSearchPreCheck(self._precheck)
+        snes.setConvergenceTest(self._callback(self._converged))
+        snes.setLineSearchPreCheck(self._callback(self._precheck))
         self._correction = math.inf  # ||δw|| of the last Newton direction
         ksp = snes.getKSP()
         ksp.setType("preonly")
@@ -415,6 +416,21 @@ class FiniteStrainSolver:
         return None
 
     # --- SNES callbacks ---------------------------------------------------------------------
+    def _callback(self, fn):
+        """``fn`` as SNES calls it, keeping what it raises in ``self._raised``: petsc4py turns
+        an exception in a callback into the solve's PETSc error (petsc4py 3.22 on Debian 13
+        does so even for KeyboardInterrupt), which :meth:`_newton` would take for a Newton
+        failure and retry with a smaller step: Ctrl-C and a fault in our own code went unseen.
+        :meth:`_newton` raises it again."""
+        def call(*args):
+            try:
+                return fn(*args)
+            except BaseException as exc:
+                if self._raised is None:
+                    self._raised = exc
+                raise
+        return call
+
     def _snes_residual(self, snes, x, b):
         from petsc4py import PETSc
 
@@ -584,6 +600,11 @@ class FiniteStrainSolver:
             reason, err = -100, str(exc)
         else:
             err = None
+        finally:
+            raised, self._raised = self._raised, None
+        if raised is not None:  # a stop (SIGINT) or a fault in a callback: not a Newton failure
+            x.destroy()
+            raise raised
         self.info["timings"]["newton"] += time.perf_counter() - t0
         residuals = [float(r) for r in self.snes.getConvergenceHistory()[0]]
         its = self.snes.getIterationNumber()

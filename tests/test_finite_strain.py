@@ -255,6 +255,35 @@ def test_a_failed_load_step_halves_the_increment_it_attempted():
     assert clipped >= 1, failures  # the case that repeated itself: a failed attempt at γ
 
 
+@pytest.mark.parametrize("callback", ["_assemble_residual", "_assemble_jacobian"])
+@pytest.mark.parametrize("raised", [KeyboardInterrupt, RuntimeError])
+def test_what_a_newton_callback_raises_stops_the_solve(monkeypatch, callback, raised):
+    """Ctrl-C (KeyboardInterrupt) or a fault in our own code inside SNES's callbacks is raised
+    from the solve, not taken for a Newton failure: petsc4py 3.22 (Debian 13) turns it into a
+    PETSc error, which the continuation retried with half the step, so a stopped study (SIGINT
+    during a finite-strain run) finished as if never stopped (exit 0, CI at e75a9d7)."""
+    from ridge.fem import finite_strain
+    from ridge.fem.factory import create
+
+    cfg = load_config(None, SMALL + FINITE + ["gamma=0.3"])
+    p = cfg.params
+    solver = create(cfg, surface_grid(p.L, p.m, cfg.output.probes, 10, cfg.x_lo), None)
+    calls, real = [], getattr(finite_strain, callback)
+
+    def failing(*args):
+        calls.append(1)
+        if len(calls) == 3:  # within the first load step's Newton
+            raise raised("injected")
+        return real(*args)
+
+    monkeypatch.setattr(finite_strain, callback, failing)
+    with pytest.raises(raised, match="injected"):
+        list(solver.run())
+    assert len(calls) == 3  # not called again: no retry with a smaller step
+    assert solver.info["continuation"]["failed_attempts"] == 0
+    solver.close()
+
+
 def test_point_load_corner_converges_to_vector_neumann_with_h():
     """de Pascalis et al.'s case (``G = 2.7, γ = 1.33``) with the line force as a point force
     at the contact-point vertex (the ``m → 0`` problem): the corner half-angle (one-sided

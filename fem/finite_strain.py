@@ -418,10 +418,10 @@ class FiniteStrainSolver:
     # --- SNES callbacks ---------------------------------------------------------------------
     def _callback(self, fn):
         """``fn`` as SNES calls it, keeping what it raises in ``self._raised``: petsc4py turns
-        an exception in a callback into the solve's PETSc error (petsc4py 3.22 on Debian 13
-        does so even for KeyboardInterrupt), which :meth:`_newton` would take for a Newton
-        failure and retry with a smaller step: Ctrl-C and a fault in our own code went unseen.
-        :meth:`_newton` raises it again."""
+        an exception in a callback into the solve's PETSc error (petsc4py 3.22 on Debian 13),
+        which :meth:`_newton` would take for a Newton failure and retry with a smaller step: a
+        fault in our own code went unseen. :meth:`_newton` raises it again. (A stop, SIGINT or
+        SIGTERM, is held to the solve's end: :func:`ridge.fem.solver.stops_held`.)"""
         def call(*args):
             try:
                 return fn(*args)
@@ -585,15 +585,15 @@ class FiniteStrainSolver:
     def _newton(self, load: float) -> tuple[bool, dict]:
         from petsc4py import PETSc
 
-        from .solver import petsc_options
+        from .solver import petsc_options, stops_held
 
         self.Gamma.value = load
         x = compat.petsc_vec(self.w).copy()
         self.snes.setConvergenceHistory(length=self.options.max_iterations + 1, reset=True)
         t0 = time.perf_counter()
         try:
-            with petsc_options(self._prefix, {"mat_mumps_icntl_14":
-                                              self.fem_options.mumps_workspace_percent}):
+            with stops_held(), petsc_options(self._prefix, {
+                    "mat_mumps_icntl_14": self.fem_options.mumps_workspace_percent}):
                 self.snes.solve(None, x)
             reason = self.snes.getConvergedReason()
         except PETSc.Error as exc:
@@ -602,7 +602,7 @@ class FiniteStrainSolver:
             err = None
         finally:
             raised, self._raised = self._raised, None
-        if raised is not None:  # a stop (SIGINT) or a fault in a callback: not a Newton failure
+        if raised is not None:  # a fault in a callback: not a Newton failure
             x.destroy()
             raise raised
         self.info["timings"]["newton"] += time.perf_counter() - t0

@@ -284,6 +284,73 @@ def test_what_a_newton_callback_raises_stops_the_solve(monkeypatch, callback, ra
     solver.close()
 
 
+@pytest.fixture
+def ctrl_c():
+    """SIGINT raising KeyboardInterrupt, as in a terminal, for the test (a process a shell
+    script starts in the background, as CI starts this suite, inherits it ignored)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_in_a_newton_solve_stops_at_its_end(monkeypatch, ctrl_c):
+    """SIGINT while SNES calls back into Python: the Newton solve ends as it would have, then
+    KeyboardInterrupt is raised from the continuation (no retry, nothing taken for a failed
+    step). On Debian 13's CI (petsc4py 3.22) the stop was taken for a failed Newton and lost: a
+    stopped suite finished with exit 0."""
+    import os
+    import signal
+
+    from ridge.fem import finite_strain
+    from ridge.fem.factory import create
+
+    cfg = load_config(None, SMALL + FINITE + ["gamma=0.3"])
+    p = cfg.params
+    solver = create(cfg, surface_grid(p.L, p.m, cfg.output.probes, 10, cfg.x_lo), None)
+    calls, real = [], finite_strain._assemble_residual
+
+    def residual(*args):
+        calls.append(1)
+        if len(calls) == 2:   # the first load step's Newton, after its first residual
+            os.kill(os.getpid(), signal.SIGINT)
+        return real(*args)
+
+    monkeypatch.setattr(finite_strain, "_assemble_residual", residual)
+    with pytest.raises(KeyboardInterrupt):
+        list(solver.run())
+    cont = solver.info["continuation"]
+    assert cont["failed_attempts"] == 0 and cont["steps"] == []   # stopped in step 1, no retry
+    assert len(calls) > 2   # the solve went on to its end after the signal
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # given back
+    solver.close()
+
+
+def test_a_held_stop_keeps_an_ignored_sigint_ignored(ctrl_c):
+    """stops_held holds only Python handlers: an ignored SIGINT stays ignored (nohup-like
+    starts), and outside the main thread nothing is changed."""
+    import os
+    import signal
+    import threading
+
+    from ridge.fem.solver import stops_held
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with stops_held():
+        os.kill(os.getpid(), signal.SIGINT)
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    seen = []
+
+    def other():
+        with stops_held():
+            seen.append(signal.getsignal(signal.SIGINT))
+    t = threading.Thread(target=other)
+    t.start()
+    t.join()
+    assert seen == [signal.SIG_IGN]
+
+
 def test_point_load_corner_converges_to_vector_neumann_with_h():
     """de Pascalis et al.'s case (``G = 2.7, γ = 1.33``) with the line force as a point force
     at the contact-point vertex (the ``m → 0`` problem): the corner half-angle (one-sided

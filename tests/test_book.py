@@ -92,6 +92,25 @@ def test_the_studies_page_takes_its_speed_ups_from_the_committed_results():
     assert not typed, f"studies.md types speed-ups by hand: {typed}"
 
 
+def test_the_studies_page_takes_the_suites_speed_up_from_the_committed_results():
+    """The suite's row (results/dask/suite.json, scripts/bench_dask_suite.py): its medians,
+    speed-up, bound and identity, re-derived here from the JSON."""
+    import json
+    import statistics
+
+    d = json.loads((ROOT / "results" / "dask" / "suite.json").read_text())
+    row = ridge_book.dask_suite_markdown().splitlines()[4]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[0] == str(len(d["cases"])) and int(cells[0]) >= 19
+    assert cells[3] == f"{statistics.median(d['serial_s']):.0f} s"
+    assert cells[4] == f"{statistics.median(d['parallel_s']):.0f} s"
+    assert cells[5] == f"**{statistics.median(d['serial_s']) / statistics.median(d['parallel_s']):.2f}×**"
+    lpt = d["bounds"]["lpt_makespan_s"]
+    assert max(d["bounds"].values()) >= lpt and d["bound_speedup"] <= d["workers"]
+    assert cells[7] == ("yes" if d["references_identical"] else "**no**")
+    assert "{include} generated/dask_suite.md" in (ROOT / "docs" / "guide" / "studies.md").read_text()
+
+
 def test_exit_codes_page_lists_the_codes_main_returns():
     page = ridge_book.exit_codes_markdown()
     codes = re.findall(r"^\| (\d+) \|", page, flags=re.M)

@@ -286,8 +286,8 @@ def test_what_a_newton_callback_raises_stops_the_solve(monkeypatch, callback, ra
 
 @pytest.fixture
 def ctrl_c():
-    """SIGINT raising KeyboardInterrupt, as in a terminal, for the test (a process a shell
-    script starts in the background, as CI starts this suite, inherits it ignored)."""
+    """SIGINT raising KeyboardInterrupt, as in a terminal, for the test (``make test &`` in a
+    shell script would start it with SIGINT inherited ignored)."""
     import signal
 
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -170,16 +170,6 @@ def test_a_case_whose_run_fails_keeps_its_reference_and_the_others_are_made(tmp_
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper-static", "steady-ridge"]
 
 
-def _as_in_a_terminal(cmd: list[str]) -> list[str]:
-    """``cmd`` (a Python script's) with Ctrl-C as a terminal's foreground process has it:
-    SIGINT raises KeyboardInterrupt. A command a shell script starts in the background (as
-    CI's stages and scripts/fresh_machine.sh start ``make test``) inherits SIGINT ignored, and
-    Python keeps an ignored SIGINT ignored (on Debian 13's CI the signal was lost: exit 0)."""
-    start = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-             "sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')")
-    return [cmd[0], "-c", start, *cmd[1:]]
-
-
 def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     """Ctrl-C (SIGINT) during make_suite's runs: one line, exit 130, no reference written, the
     finished runs kept in --runs; --resume then keeps them (the same files, not run again) and
@@ -190,8 +180,7 @@ def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "out"
     cmd = [sys.executable, str(ROOT / "scripts" / "make_suite.py"), "paper-static",
            "de-pascalis", "--runs", str(runs), "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(_as_in_a_terminal(cmd), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # paper-static's runs done, de-pascalis's first FEM run started: a static run stops at its
     # step's end, so the stop waits for that solve (seconds; a minute on a loaded machine)
     started = runs / "de-pascalis" / "level-1" / "run.json"

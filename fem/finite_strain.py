@@ -421,7 +421,7 @@ class FiniteStrainSolver:
         an exception in a callback into the solve's PETSc error (petsc4py 3.22 on Debian 13),
         which :meth:`_newton` would take for a Newton failure and retry with a smaller step: a
         fault in our own code went unseen. :meth:`_newton` raises it again. (A stop, SIGINT or
-        SIGTERM, is held to the solve's end: :func:`ridge.fem.solver.stops_held`.)"""
+        SIGTERM, is held to the solve's end: :func:`ridge.runner.stops.held`.)"""
         def call(*args):
             try:
                 return fn(*args)
@@ -585,14 +585,16 @@ class FiniteStrainSolver:
     def _newton(self, load: float) -> tuple[bool, dict]:
         from petsc4py import PETSc
 
-        from .solver import petsc_options, stops_held
+        from ridge.runner import stops
+
+        from .solver import petsc_options
 
         self.Gamma.value = load
         x = compat.petsc_vec(self.w).copy()
         self.snes.setConvergenceHistory(length=self.options.max_iterations + 1, reset=True)
         t0 = time.perf_counter()
         try:
-            with stops_held(), petsc_options(self._prefix, {
+            with stops.held(), petsc_options(self._prefix, {
                     "mat_mumps_icntl_14": self.fem_options.mumps_workspace_percent}):
                 self.snes.solve(None, x)
             reason = self.snes.getConvergedReason()

@@ -248,37 +248,6 @@ def petsc_options(prefix: str, values: dict):
             opts.delValue(f"{prefix}{key}")
 
 
-@contextlib.contextmanager
-def stops_held():
-    """Within: a stop (SIGINT, SIGTERM) waits for the block to end, then is handled as it would
-    have been (Ctrl-C's KeyboardInterrupt, the ridge command's SIGTERM handler). For a PETSc
-    solve that calls back into Python (the finite-strain SNES): a stop raised in a callback was
-    lost, as petsc4py turns what a callback raises into the solve's error (petsc4py 3.22,
-    Debian 13: the continuation took it for a failed Newton and went on), and a stop raised
-    before a callback's first line never reached the callback's own handling (measured: the
-    interrupt arrived at the wrapper's ``def``). Only Python handlers are held (an ignored or
-    default SIGINT keeps its meaning), only in the main thread (where Python runs them); under
-    MPI every rank holds its stop to the end of the same collective solve."""
-    import signal
-    import threading
-
-    held: list[int] = []
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            handler = signal.getsignal(signum)
-            if callable(handler):
-                previous[signum] = handler
-                signal.signal(signum, lambda s, frame: held.append(s))
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        if held:
-            previous[held[0]](held[0], None)
-
-
 MUMPS_ORDERINGS = {"amd": 0, "amf": 2, "scotch": 3, "pord": 4, "metis": 5, "qamd": 6}
 
 

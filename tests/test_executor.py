@@ -708,3 +708,37 @@ def test_a_worker_is_sent_one_run_at_a_time():
         saturation = client.run_on_scheduler(lambda dask_scheduler:
                                              dask_scheduler.WORKER_SATURATION)
     assert saturation == 1.0
+
+
+def test_a_stop_a_run_swallowed_ends_a_serial_study_when_that_run_ends(tmp_path, monkeypatch):
+    """Serially, SIGINT during a run whose code swallows the KeyboardInterrupt (as petsc4py
+    3.22 did inside a SNES solve) still stops the study: after that run, before the next, with
+    the handler given back (ridge.runner.stops.watched)."""
+    import os
+
+    from ridge.runner import executor as ex
+
+    ran = []
+
+    def run_task(task, alone=False):
+        ran.append(task.name)
+        if len(ran) == 1:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)   # the handler runs here and raises
+            except KeyboardInterrupt:
+                pass   # swallowed, as foreign code did
+        return ex.Outcome(task.name, "ok", {}, None, {})
+
+    monkeypatch.setattr(ex, "run_task", run_task)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        tasks = [ex.Task(n, None, tmp_path / n) for n in ("a", "b")]
+        with pytest.raises(KeyboardInterrupt):
+            ex.Executor().map(tasks, progress=False)
+        assert ran == ["a"]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert [o.name for o in ex.Executor().map(tasks, progress=False)] == ["a", "b"]
+        assert ran == ["a", "a", "b"]   # the next study: no stop left over
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -328,22 +328,22 @@ def test_ctrl_c_in_a_newton_solve_stops_at_its_end(monkeypatch, ctrl_c):
 
 
 def test_a_held_stop_keeps_an_ignored_sigint_ignored(ctrl_c):
-    """stops_held holds only Python handlers: an ignored SIGINT stays ignored (nohup-like
+    """stops.held holds only Python handlers: an ignored SIGINT stays ignored (nohup-like
     starts), and outside the main thread nothing is changed."""
     import os
     import signal
     import threading
 
-    from ridge.fem.solver import stops_held
+    from ridge.runner.stops import held
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with stops_held():
+    with held():
         os.kill(os.getpid(), signal.SIGINT)
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     seen = []
 
     def other():
-        with stops_held():
+        with held():
             seen.append(signal.getsignal(signal.SIGINT))
     t = threading.Thread(target=other)
     t.start()

@@ -30,7 +30,8 @@ the runs of a scan script), one after another in this process or on a Dask clust
   would wait for one for ever) ends the study with :class:`ClusterLost` (exit 1): the finished
   runs stay, ``--resume`` continues.
 - **Stopping** (SIGINT): the pending runs are cancelled and the cluster closed; every finished
-  run stays, the interrupted ones keep their checkpoint. On an external cluster the runs
+  run stays, the interrupted ones keep their checkpoint. Serially, a stop that the running run
+  lost (:mod:`ridge.runner.stops`) ends the study when that run ends. On an external cluster the runs
   already running finish on their workers (Dask cannot interrupt a running task).
 
 - **Workers start warm.** The embedded cluster's workers are forked from a server process
@@ -512,9 +513,16 @@ class Executor:
 
         tasks = list(tasks)
         if not self.parallel:
+            from ridge.runner import stops
+
             bar = RunCounter(len(tasks), desc, progress)
+            outcomes = []
             try:
-                return [self._serial(t, bar) for t in tasks]
+                with stops.watched() as check:   # a stop a run swallowed ends the study here
+                    for t in tasks:
+                        outcomes.append(self._serial(t, bar))
+                        check()
+                return outcomes
             finally:
                 bar.close()
         return self._dask(tasks, desc, progress)

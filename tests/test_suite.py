@@ -170,6 +170,23 @@ def test_a_case_whose_run_fails_keeps_its_reference_and_the_others_are_made(tmp_
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper-static", "steady-ridge"]
 
 
+def _signal_masks(pid: int) -> list[str]:
+    """Each thread of ``pid``: its name and signal masks (``/proc/PID/task/*/status``), for the
+    message of a stop that was lost: on a loaded fresh Debian 12 the SIGINT never reached
+    Python's handler (closing note of 2026-12-25); a thread that does not block SIGINT and
+    takes it itself (sigwait) would show here."""
+    out = []
+    for task in sorted(Path(f"/proc/{pid}/task").glob("*")):
+        try:
+            fields = dict(line.split(":", 1) for line in (task / "status").read_text().splitlines()
+                          if ":" in line)
+        except OSError:
+            continue
+        out.append(" ".join(f"{k}={fields.get(k, '').strip()}"
+                            for k in ("Name", "SigBlk", "SigIgn", "SigCgt", "SigPnd", "ShdPnd")))
+    return out
+
+
 def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     """Ctrl-C (SIGINT) during make_suite's runs: one line, exit 130, no reference written, the
     finished runs kept in --runs; --resume then keeps them (the same files, not run again) and
@@ -189,8 +206,9 @@ def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
         time.sleep(0.05)
     assert started.is_file(), proc.communicate()
     proc.send_signal(signal.SIGINT)
+    threads = _signal_masks(proc.pid)
     _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (err, threads)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "continue with --resume" in lines[0], err
     assert not out.exists()

@@ -187,6 +187,17 @@ def _signal_masks(pid: int) -> list[str]:
     return out
 
 
+def _with_ctrl_c(cmd: list[str]) -> list[str]:
+    """``cmd`` (a Python script's) with SIGINT raising KeyboardInterrupt, as a terminal's
+    foreground process has it, whatever this process's disposition: a process keeps an ignored
+    SIGINT ignored, and on fresh Debian 12 machines the make_suite this test started had it
+    ignored (SigIgn bit 2 in its /proc status, three times in three; which earlier test leaves
+    the pytest worker so was not found), so the stop was never seen and it exited 0."""
+    start = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler);"
+             " sys.argv = sys.argv[1:]; runpy.run_path(sys.argv[0], run_name='__main__')")
+    return [cmd[0], "-c", start, *cmd[1:]]
+
+
 def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     """Ctrl-C (SIGINT) during make_suite's runs: one line, exit 130, no reference written, the
     finished runs kept in --runs; --resume then keeps them (the same files, not run again) and
@@ -197,7 +208,8 @@ def test_a_stopped_suite_keeps_its_finished_runs_and_resumes(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "out"
     cmd = [sys.executable, str(ROOT / "scripts" / "make_suite.py"), "paper-static",
            "de-pascalis", "--runs", str(runs), "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(_with_ctrl_c(cmd), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
     # paper-static's runs done, de-pascalis's first FEM run started: a static run stops at its
     # step's end, so the stop waits for that solve (seconds; a minute on a loaded machine)
     started = runs / "de-pascalis" / "level-1" / "run.json"

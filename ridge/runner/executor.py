@@ -31,8 +31,8 @@ the runs of a scan script), one after another in this process or on a Dask clust
   runs stay, ``--resume`` continues.
 - **Stopping** (SIGINT): the pending runs are cancelled and the cluster closed; every finished
   run stays, the interrupted ones keep their checkpoint. Serially, a stop that the running run
-  lost (:mod:`ridge.runner.stops`) ends the study when that run ends. On an external cluster the runs
-  already running finish on their workers (Dask cannot interrupt a running task).
+  lost (:mod:`ridge.runner.stops`) ends the study when that run ends. On an external cluster
+  the runs already running finish on their workers (Dask cannot interrupt a running task).
 
 - **Workers start warm.** The embedded cluster's workers are forked from a server process
   that has imported the study's Python in the workers' environment (:mod:`ridge.runner.workers`);
